@@ -1,0 +1,1 @@
+"""Taichi kernels of space-ti: state, sensing, pheromones, frontier BFS, neighbours, control, physics."""

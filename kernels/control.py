@@ -1,0 +1,169 @@
+"""Layer 1 guidance from field gradients, Layer 2 reactive safety, and the differential drive.
+
+Gradients are four-neighbour central differences at the robot's own cell; a neighbour that is an obstacle
+or unreachable takes the centre's value (flat), so no gradient points into a wall or beyond the known map.
+"""
+
+import math
+
+import taichi as ti
+
+from space_ti.kernels.pheromone import lazy_value
+from space_ti.kernels.sensing import cell_of
+from space_ti.kernels.state import (C_DT, C_PROX, C_RADIUS, C_WHEEL_BASE, FAR, FREE, P_DN, P_GE, P_GR,
+                                    P_V, P_WE, P_WF, P_WN, P_WO, P_WRHO, P_WT, PROX_RAYS)
+from space_ti.kernels.neighbours import query_span, slot_of
+
+vec2 = ti.math.vec2
+
+
+@ti.func
+def unit(v) -> vec2:
+    n = v.norm()
+    r = vec2(0.0, 0.0)
+    if n > 1e-12:
+        r = v / n
+    return r
+
+
+@ti.func
+def distance_gradient(st: ti.template(), b: ti.i32, c: ti.i32) -> vec2:
+    """Gradient of D_f; a robot on a cell outside the BFS domain (the thin rim by a wall) reads its
+    neighbours as if the wavefront had taken one more step onto its cell."""
+    W = st.width
+    e, w, n, s = st.dist[b, c + 1], st.dist[b, c - 1], st.dist[b, c + W], st.dist[b, c - W]
+    d0 = st.dist[b, c]
+    if d0 >= FAR:
+        d0 = ti.min(ti.min(e, w), ti.min(n, s))
+        if d0 < FAR:
+            d0 += 1
+    g = vec2(0.0, 0.0)
+    if d0 < FAR:
+        fe = ti.cast(e if e < FAR else d0, ti.f32)
+        fw = ti.cast(w if w < FAR else d0, ti.f32)
+        fn = ti.cast(n if n < FAR else d0, ti.f32)
+        fs = ti.cast(s if s < FAR else d0, ti.f32)
+        g = vec2(fe - fw, fn - fs) * 0.5
+    return g
+
+
+@ti.func
+def pheromone_gradient(st: ti.template(), val: ti.template(), stamp: ti.template(), table: ti.template(),
+                       b: ti.i32, c: ti.i32, t: ti.i32, gamma: ti.f32) -> vec2:
+    W = st.width
+    v0 = lazy_value(val, stamp, table, b, c, t, gamma)
+    nb = ti.Vector([v0, v0, v0, v0])
+    for k in ti.static(range(4)):
+        n = c + ti.static((1, -1, 0, 0)[k]) + ti.static((0, 0, 1, -1)[k]) * W
+        if st.known[b, n] == FREE:
+            nb[k] = lazy_value(val, stamp, table, b, n, t, gamma)
+    return vec2(nb[0] - nb[1], nb[2] - nb[3]) * 0.5
+
+
+@ti.func
+def field_guidance(st: ti.template(), b: ti.i32, i: ti.i32, t: ti.i32) -> vec2:
+    """g_i = w_f unit(-grad D_f) + w_e unit(-grad phi_e) + w_rho unit(-grad rho), world frame (eq. 3).
+    The method's choice of terms arrives as effective weights in `params` (zero for an unused term)."""
+    c = cell_of(st, st.pos[b, i])
+    g = st.params[b, P_WF] * unit(-distance_gradient(st, b, c))
+    if st.params[b, P_WE] > 0.0:
+        g += st.params[b, P_WE] * unit(-pheromone_gradient(st, st.phi_v, st.phi_t, st.pow_e, b, c, t,
+                                                            st.params[b, P_GE]))
+    if st.params[b, P_WRHO] > 0.0:
+        g += st.params[b, P_WRHO] * unit(-pheromone_gradient(st, st.rho_v, st.rho_t, st.pow_r, b, c, t,
+                                                              st.params[b, P_GR]))
+    return g
+
+
+@ti.func
+def proximity_vector(st: ti.template(), b: ti.i32, i: ti.i32) -> vec2:
+    """r_i from a ring of PROX_RAYS rays, robot frame: away from the nearest obstacles, magnitude in [0, 1]."""
+    p = st.pos[b, i]
+    th = st.theta[b, i]
+    ct, sn = ti.cos(th), ti.sin(th)
+    radius = st.consts[C_RADIUS]
+    reach = st.consts[C_PROX]
+    step = 0.5 * st.consts[1]
+    steps = ti.cast(ti.ceil(reach / step), ti.i32)
+    acc = vec2(0.0, 0.0)
+    total = 0.0
+    strongest = 0.0
+    for k in ti.static(range(PROX_RAYS)):
+        ax = ti.static(math.cos(2 * math.pi * k / PROX_RAYS))
+        ay = ti.static(math.sin(2 * math.pi * k / PROX_RAYS))
+        d = vec2(ct * ax - sn * ay, sn * ax + ct * ay)
+        reading = 0.0
+        for s in range(steps):
+            gap = ti.min((s + 1) * step, reach)
+            if st.occ[cell_of(st, p + d * (radius + gap))] == 1:
+                reading = 1.0 - gap / reach
+                break
+        acc += reading * vec2(ax, ay)
+        total += reading
+        strongest = ti.max(strongest, reading)
+    r = vec2(0.0, 0.0)
+    if total > 0.0:
+        r = -acc / total * strongest
+    return r
+
+
+@ti.func
+def reactive_command(st: ti.template(), b: ti.i32, i: ti.i32) -> vec2:
+    """Layer 2 (eq. 4): u_i = R(theta)^T g_i + w_n sum a(d)(-b_ij) + w_o r_i, then the paper's forward and
+    turn rates. Returns (linear speed, angular rate) from the clamped wheel speeds.
+
+    The handed tangential term (weight P_WT, zero except for the lane method) sidesteps to the right of the
+    line of sight for a neighbour ahead that is closing in.
+    """
+    p = st.pos[b, i]
+    th = st.theta[b, i]
+    ct, sn = ti.cos(th), ti.sin(th)
+    g = st.guide[b, i]
+    u = vec2(ct * g.x + sn * g.y, -sn * g.x + ct * g.y)
+    dn = st.params[b, P_DN]
+    wt = st.params[b, P_WT]
+    push = vec2(0.0, 0.0)
+    side = vec2(0.0, 0.0)
+    x0, x1, y0, y1 = query_span(st, p, dn)
+    for by in range(y0, y1 + 1):
+        for bx in range(x0, x1 + 1):
+            bucket = by * st.bucket_cols + bx
+            s = slot_of(st, bucket)
+            for q in range(st.hash_start[b, s], st.hash_start[b, s + 1]):
+                j = st.hash_ids[b, q]
+                if j != i and st.bucket_of[b, j] == bucket:
+                    rel = st.pos[b, j] - p
+                    d = rel.norm()
+                    if d < dn and d > 1e-9:
+                        a = 1.0 - d / dn
+                        bw = rel / d
+                        br = vec2(ct * bw.x + sn * bw.y, -sn * bw.x + ct * bw.y)
+                        push -= a * br
+                        if wt > 0.0 and br.x > 0.0 and (st.vel[b, j] - st.vel[b, i]).dot(bw) < 0.0:
+                            side += a * vec2(br.y, -br.x)
+    u += st.params[b, P_WN] * push + wt * side + st.params[b, P_WO] * proximity_vector(st, b, i)
+    e = 0.0
+    if u.norm() > 1e-12:
+        e = ti.atan2(u.y, u.x)
+    v = st.params[b, P_V]
+    forward = v * ti.max(0.0, ti.cos(e))
+    turn = v * ti.tanh(2.0 * e)
+    left = ti.min(ti.max(forward - turn, -v), v)
+    right = ti.min(ti.max(forward + turn, -v), v)
+    return vec2(0.5 * (left + right), (right - left) / st.consts[C_WHEEL_BASE])
+
+
+@ti.func
+def drive(st: ti.template(), b: ti.i32, i: ti.i32, cmd):
+    """Differential-drive pose integration over one tick (midpoint heading)."""
+    dt = st.consts[C_DT]
+    th = st.theta[b, i]
+    mid = th + 0.5 * cmd.y * dt
+    step = cmd.x * dt * vec2(ti.cos(mid), ti.sin(mid))
+    st.pos[b, i] += step
+    th += cmd.y * dt
+    if th > math.pi:
+        th -= 2 * math.pi
+    elif th < -math.pi:
+        th += 2 * math.pi
+    st.theta[b, i] = th

@@ -1,0 +1,56 @@
+"""Per-tick measurements, written into per-environment curves so every metric is derived after the run
+from integers and fixed-order sums."""
+
+import taichi as ti
+
+from space_ti.kernels.neighbours import query_span, slot_of
+from space_ti.kernels.state import C_CONTACT, C_DT, C_RADIUS, C_STOP_AT_TARGET, C_TARGET_CELLS
+
+
+@ti.func
+def near_wall(st: ti.template(), b: ti.i32, i: ti.i32, reach: ti.f32) -> ti.i32:
+    cell = st.consts[1]
+    p = st.pos[b, i]
+    span = ti.cast(ti.ceil(reach / cell), ti.i32)
+    cx = ti.cast(ti.floor(p.x / cell), ti.i32)
+    cy = ti.cast(ti.floor(p.y / cell), ti.i32)
+    hit = 0
+    for oy in range(-span, span + 1):
+        for ox in range(-span, span + 1):
+            x = ti.min(ti.max(cx + ox, 0), st.width - 1)
+            y = ti.min(ti.max(cy + oy, 0), st.height - 1)
+            if st.occ[y * st.width + x] == 1:
+                lo = ti.math.vec2(x * cell, y * cell)
+                if (p - ti.min(ti.max(p, lo), lo + cell)).norm() < reach:
+                    hit = 1
+    return hit
+
+
+@ti.func
+def measure(st: ti.template(), b: ti.i32, t: ti.i32):
+    """Contacts (robot pairs with centres closer than 2r + clearance), robots within the clearance of a
+    wall, path driven this tick, and coverage; marks the environment done at the coverage target."""
+    radius = st.consts[C_RADIUS]
+    contact = 2.0 * radius + st.consts[C_CONTACT]
+    pairs = 0
+    walls = 0
+    path = 0.0
+    for i in range(st.robots):
+        p = st.pos[b, i]
+        x0, x1, y0, y1 = query_span(st, p, contact)
+        for by in range(y0, y1 + 1):
+            for bx in range(x0, x1 + 1):
+                bucket = by * st.bucket_cols + bx
+                s = slot_of(st, bucket)
+                for q in range(st.hash_start[b, s], st.hash_start[b, s + 1]):
+                    j = st.hash_ids[b, q]
+                    if j > i and st.bucket_of[b, j] == bucket and (st.pos[b, j] - p).norm() < contact:
+                        pairs += 1
+        walls += near_wall(st, b, i, radius + st.consts[C_CONTACT])
+        path += st.vel[b, i].norm() * st.consts[C_DT]
+    st.contact_curve[b, t] = pairs
+    st.wall_curve[b, t] = walls
+    st.path_curve[b, t] = path
+    st.cover_curve[b, t] = st.covered[b]
+    if st.consts[C_STOP_AT_TARGET] > 0.0 and ti.cast(st.covered[b], ti.f32) >= st.consts[C_TARGET_CELLS]:
+        st.done[b] = 1

@@ -1,0 +1,78 @@
+"""Rigid-disk contacts: robot-robot and robot-wall, resolved by Gauss-Seidel projection.
+
+Robots are visited in id order and every push is applied at once, so the result is deterministic and
+converges in a few sweeps from the small overlaps one tick of driving can create.
+"""
+
+import taichi as ti
+
+from space_ti.kernels.neighbours import query_span, slot_of
+from space_ti.kernels.state import C_RADIUS, C_TOL, COLLISION_SWEEPS
+
+vec2 = ti.math.vec2
+
+
+@ti.func
+def push_out_of_walls(st: ti.template(), b: ti.i32, i: ti.i32) -> ti.f32:
+    """Move robot i so its disk clears every obstacle cell; returns the deepest penetration found."""
+    cell = st.consts[1]
+    radius = st.consts[C_RADIUS]
+    p = st.pos[b, i]
+    span = ti.cast(ti.ceil(radius / cell), ti.i32)
+    cx = ti.cast(ti.floor(p.x / cell), ti.i32)
+    cy = ti.cast(ti.floor(p.y / cell), ti.i32)
+    deepest = 0.0
+    for oy in range(-span, span + 1):
+        for ox in range(-span, span + 1):
+            x = ti.min(ti.max(cx + ox, 0), st.width - 1)
+            y = ti.min(ti.max(cy + oy, 0), st.height - 1)
+            if st.occ[y * st.width + x] == 1:
+                lo = vec2(x * cell, y * cell)
+                q = ti.min(ti.max(p, lo), lo + cell)
+                rel = p - q
+                d = rel.norm()
+                if d < radius:
+                    deepest = ti.max(deepest, radius - d)
+                    if d > 1e-7:
+                        p += rel / d * (radius - d)
+                    else:
+                        # Centre inside the wall cell: leave by the nearest face.
+                        centre = lo + 0.5 * cell
+                        away = p - centre
+                        if ti.abs(away.x) >= ti.abs(away.y):
+                            p.x = centre.x + ti.math.sign(away.x + 1e-12) * (0.5 * cell + radius)
+                        else:
+                            p.y = centre.y + ti.math.sign(away.y + 1e-12) * (0.5 * cell + radius)
+    st.pos[b, i] = p
+    return deepest
+
+
+@ti.func
+def resolve_collisions(st: ti.template(), b: ti.i32):
+    radius = st.consts[C_RADIUS]
+    contact = 2.0 * radius
+    for _ in range(COLLISION_SWEEPS):
+        worst = 0.0
+        for i in range(st.robots):
+            p = st.pos[b, i]
+            x0, x1, y0, y1 = query_span(st, p, contact)
+            for by in range(y0, y1 + 1):
+                for bx in range(x0, x1 + 1):
+                    bucket = by * st.bucket_cols + bx
+                    s = slot_of(st, bucket)
+                    for q in range(st.hash_start[b, s], st.hash_start[b, s + 1]):
+                        j = st.hash_ids[b, q]
+                        if j > i and st.bucket_of[b, j] == bucket:
+                            rel = st.pos[b, j] - st.pos[b, i]
+                            d = rel.norm()
+                            if d < contact:
+                                worst = ti.max(worst, contact - d)
+                                n = vec2(1.0, 0.0)
+                                if d > 1e-9:
+                                    n = rel / d
+                                half = 0.5 * (contact - d)
+                                st.pos[b, i] -= half * n
+                                st.pos[b, j] += half * n
+            worst = ti.max(worst, push_out_of_walls(st, b, i))
+        if worst <= st.consts[C_TOL]:
+            break

@@ -1,0 +1,71 @@
+"""Line-of-sight sensing into the shared map, and the explore and density deposits."""
+
+import taichi as ti
+
+from space_ti.kernels.pheromone import lazy_deposit
+from space_ti.kernels.state import FREE, OBSTACLE, P_GE, P_GR, UNKNOWN
+
+
+@ti.func
+def cell_of(st: ti.template(), p) -> ti.i32:
+    inv = 1.0 / st.consts[1]
+    cx = ti.min(ti.max(ti.cast(ti.floor(p.x * inv), ti.i32), 0), st.width - 1)
+    cy = ti.min(ti.max(ti.cast(ti.floor(p.y * inv), ti.i32), 0), st.height - 1)
+    return cy * st.width + cx
+
+
+@ti.func
+def refresh_visibility(st: ti.template(), b: ti.i32, i: ti.i32, c0: ti.i32):
+    """Walk the visibility tree of the sensing disk from cell c0: reveal what is visible, list the free cells.
+
+    A cell is visible when its parent on the line to the centre is visible and free; a diagonal step is also
+    blocked when both cells beside it are walls, so rays do not slip between two walls touching at a corner.
+    """
+    W = st.width
+    cy = c0 // W
+    cx = c0 - cy * W
+    n = 0
+    for k in range(st.disk_size):
+        p = st.disk[k, 4]
+        seen = 1
+        if p >= 0:
+            seen = ti.cast(st.scratch[b, p], ti.i32)
+            dy = st.disk[k, 0]
+            dx = st.disk[k, 1]
+            pdy = st.disk[k, 2]
+            pdx = st.disk[k, 3]
+            if seen == 1 and dy != pdy and dx != pdx:
+                if st.occ[(cy + pdy) * W + cx + dx] == 1 and st.occ[(cy + dy) * W + cx + pdx] == 1:
+                    seen = 0
+        transparent = 0
+        if seen == 1:
+            c = (cy + st.disk[k, 0]) * W + cx + st.disk[k, 1]
+            wall = st.occ[c]
+            if st.known[b, c] == UNKNOWN:
+                st.known[b, c] = ti.cast(OBSTACLE if wall == 1 else FREE, ti.i8)
+                if st.reach[c] == 1:
+                    st.covered[b] += 1
+            if wall == 0:
+                transparent = 1
+                st.vis_list[b, i, n] = c
+                n += 1
+        st.scratch[b, k] = ti.cast(transparent, ti.u8)
+    st.vis_n[b, i] = n
+    st.vis_cell[b, i] = c0
+
+
+@ti.func
+def sense_and_deposit(st: ti.template(), b: ti.i32, t: ti.i32):
+    """Layer 1a for every robot of environment b, in robot order (so sums are in a fixed order).
+
+    What a robot sees depends only on its cell, so the visible set is recomputed only when it changes cell.
+    """
+    ge = st.params[b, P_GE]
+    gr = st.params[b, P_GR]
+    for i in range(st.robots):
+        c0 = cell_of(st, st.pos[b, i])
+        if c0 != st.vis_cell[b, i]:
+            refresh_visibility(st, b, i, c0)
+        for k in range(st.vis_n[b, i]):
+            lazy_deposit(st.phi_v, st.phi_t, st.pow_e, b, st.vis_list[b, i, k], t, ge)
+        lazy_deposit(st.rho_v, st.rho_t, st.pow_r, b, c0, t, gr)

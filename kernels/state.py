@@ -1,0 +1,127 @@
+"""All simulation state, in Taichi fields with the batch (environment) dimension first.
+
+One `SwarmState` holds B environments of one map with N robots each. Fields are allocated through a
+FieldsBuilder so a state can be freed (`destroy`) when a sweep moves on to another map size.
+Parameters that may change while running (sliders) live in the `params` field, per environment;
+constants fixed for the life of a state live in `consts`.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import taichi as ti
+
+# Unknown / free / obstacle, as stored in `known`.
+UNKNOWN, FREE, OBSTACLE = 0, 1, 2
+FAR = 1 << 30  # frontier distance of a cell no frontier can be reached from
+
+# Hot parameters: columns of `params[b, :]`, written from Python, read every tick.
+P_V, P_DN, P_WN, P_WO, P_WF, P_WE, P_WRHO, P_GE, P_GR, P_WT, P_PERSIST = range(11)
+NUM_PARAMS = 11
+
+# Constants of a state: columns of `consts[:]`.
+(C_RADIUS, C_CELL, C_DT, C_WHEEL_BASE, C_PROX, C_CONTACT, C_TOL, C_BUCKET, C_FIELD_PERIOD,
+ C_STARTUP, C_TARGET_CELLS, C_STOP_AT_TARGET, C_RAB) = range(13)
+NUM_CONSTS = 13
+
+POW_TABLE = 1 << 14  # gamma^k is looked up for k below this, computed beyond it
+PROX_RAYS = 24  # the foot-bot's ring of proximity sensors
+COLLISION_SWEEPS = 12
+
+
+def sensing_disk(radius_cells: float) -> np.ndarray:
+    """Offsets of the sensing disk as rows (dy, dx, parent_dy, parent_dx, parent_index).
+
+    Ordered so that every offset comes after its parent, the previous cell on the digital line from the
+    centre; line of sight then costs one pass over the disk (a visibility tree).
+    """
+    r = int(np.floor(radius_cells))
+    ys, xs = np.mgrid[-r:r + 1, -r:r + 1]
+    inside = ys * ys + xs * xs <= radius_cells * radius_cells
+    dy, dx = ys[inside], xs[inside]
+    steps = np.maximum(np.abs(dy), np.abs(dx))
+    order = np.lexsort((dx, dy, dy * dy + dx * dx, steps))
+    dy, dx, steps = dy[order], dx[order], steps[order]
+    with np.errstate(invalid="ignore", divide="ignore"):
+        frac = np.where(steps > 0, (steps - 1) / np.maximum(steps, 1), 0.0)
+    pdy = np.round(dy * frac + 1e-9 * np.sign(dy)).astype(np.int64)
+    pdx = np.round(dx * frac + 1e-9 * np.sign(dx)).astype(np.int64)
+    index = {(int(a), int(b)): k for k, (a, b) in enumerate(zip(dy, dx))}
+    parent = np.array([-1 if s == 0 else index[(int(a), int(b))] for a, b, s in zip(pdy, pdx, steps)])
+    return np.stack([dy, dx, pdy, pdx, parent], axis=1).astype(np.int32)
+
+
+@ti.data_oriented
+class SwarmState:
+    def __init__(self, envs: int, robots: int, occ: np.ndarray, cspace: np.ndarray, reach: np.ndarray,
+                 disk: np.ndarray, max_ticks: int, bucket_cols: int, record_chunk: int = 0):
+        B, N = envs, robots
+        H, W = occ.shape
+        K = disk.shape[0]
+        self.envs, self.robots, self.height, self.width, self.disk_size = B, N, H, W, K
+        self.max_ticks = max_ticks
+        self.bucket_cols = bucket_cols
+        self.hash_size = max(64, 1 << int(np.ceil(np.log2(4 * N))))
+        self.record_chunk = record_chunk
+        fb = ti.FieldsBuilder()
+
+        def place(dtype, shape, n=0):
+            f = ti.Vector.field(n, dtype) if n else ti.field(dtype)
+            fb.dense(ti.axes(*range(len(shape))), shape).place(f)
+            return f
+
+        # The map, shared by all environments.
+        # Grids are flat (row-major, y up): neighbours are c +- 1 and c +- W.
+        self.occ = place(ti.u8, (H * W,))
+        self.cspace = place(ti.u8, (H * W,))
+        self.reach = place(ti.u8, (H * W,))
+        self.disk = place(ti.i32, (K, 5))
+        self.consts = place(ti.f32, (NUM_CONSTS,))
+        # Per environment.
+        self.seed = place(ti.i32, (B,))
+        self.tick = place(ti.i32, (B,))
+        self.done = place(ti.i32, (B,))
+        self.params = place(ti.f32, (B, NUM_PARAMS))
+        self.pow_e = place(ti.f32, (B, POW_TABLE))
+        self.pow_r = place(ti.f32, (B, POW_TABLE))
+        self.known = place(ti.i8, (B, H * W))
+        self.phi_v = place(ti.f32, (B, H * W))
+        self.phi_t = place(ti.i32, (B, H * W))
+        self.rho_v = place(ti.f32, (B, H * W))
+        self.rho_t = place(ti.i32, (B, H * W))
+        self.dist = place(ti.i32, (B, H * W))
+        self.queue = place(ti.i32, (B, H * W))
+        self.scratch = place(ti.u8, (B, K))
+        self.covered = place(ti.i32, (B,))
+        self.cover_curve = place(ti.i32, (B, max_ticks + 1))
+        self.contact_curve = place(ti.i32, (B, max_ticks + 1))
+        self.wall_curve = place(ti.i32, (B, max_ticks + 1))
+        self.path_curve = place(ti.f32, (B, max_ticks + 1))
+        # Per robot.
+        self.pos = place(ti.f32, (B, N), 2)
+        self.theta = place(ti.f32, (B, N))
+        self.vel = place(ti.f32, (B, N), 2)
+        self.guide = place(ti.f32, (B, N), 2)
+        self.cmd = place(ti.f32, (B, N), 2)
+        self.prev = place(ti.f32, (B, N), 2)
+        self.vis_cell = place(ti.i32, (B, N))
+        self.vis_n = place(ti.i32, (B, N))
+        self.vis_list = place(ti.i32, (B, N, K))
+        # Spatial hash: robots sorted by bucket, rebuilt whenever positions change.
+        self.bucket_of = place(ti.i32, (B, N))
+        self.hash_start = place(ti.i32, (B, self.hash_size + 1))
+        self.hash_fill = place(ti.i32, (B, self.hash_size))
+        self.hash_ids = place(ti.i32, (B, N))
+        self.record = place(ti.f32, (B, max(1, record_chunk), N), 3)
+        self._tree = fb.finalize()
+
+        self.load_map(occ, cspace, reach, disk)
+
+    def load_map(self, occ: np.ndarray, cspace: np.ndarray, reach: np.ndarray, disk: np.ndarray) -> None:
+        self.occ.from_numpy(occ.reshape(-1).astype(np.uint8))
+        self.cspace.from_numpy(cspace.reshape(-1).astype(np.uint8))
+        self.reach.from_numpy(reach.reshape(-1).astype(np.uint8))
+        self.disk.from_numpy(disk)
+
+    def destroy(self) -> None:
+        self._tree.destroy()

@@ -1,0 +1,93 @@
+"""The tick, as named phases in a fixed order (ARGoS-style), fused into one kernel.
+
+A launch costs tens of microseconds here, so one launch runs many ticks: environments run in parallel
+and each runs its ticks serially, robot by robot. That order is what makes a run bit-identical whatever
+the thread count, and a batched seed identical to the same seed run alone.
+"""
+
+import math
+
+import taichi as ti
+
+from space_ti.kernels.control import drive, reactive_command
+from space_ti.kernels.frontier import frontier_bfs
+from space_ti.kernels.metrics import measure
+from space_ti.kernels.neighbours import build_hash
+from space_ti.kernels.physics import resolve_collisions
+from space_ti.kernels.rng import STREAM_HEADING, STREAM_PLACEMENT, uniform
+from space_ti.kernels.sensing import sense_and_deposit
+from space_ti.kernels.state import C_DT, C_FIELD_PERIOD
+
+
+@ti.func
+def update_fields(st: ti.template(), method: ti.template(), b: ti.i32, t: ti.i32):
+    if t % ti.cast(st.consts[C_FIELD_PERIOD], ti.i32) == 0:
+        frontier_bfs(st, b)
+        method.update_fields(st, b, t)
+
+
+@ti.func
+def tick(st: ti.template(), method: ti.template(), b: ti.i32, t: ti.i32):
+    # sense -> deposit -> evaporate (lazy)
+    sense_and_deposit(st, b, t)
+    # fields (D_f every T_f ticks, plus whatever the method keeps)
+    update_fields(st, method, b, t)
+    # guidance (per method), then the shared reactive layer, decided from the same positions
+    for i in range(st.robots):
+        st.guide[b, i] = method.guidance(st, b, i, t)
+    for i in range(st.robots):
+        st.cmd[b, i] = reactive_command(st, b, i)
+    # drive -> collide
+    for i in range(st.robots):
+        st.prev[b, i] = st.pos[b, i]
+        drive(st, b, i, st.cmd[b, i])
+    build_hash(st, b)
+    resolve_collisions(st, b)
+    build_hash(st, b)
+    for i in range(st.robots):
+        st.vel[b, i] = (st.pos[b, i] - st.prev[b, i]) / st.consts[C_DT]
+    # measure
+    measure(st, b, t)
+
+
+@ti.kernel
+def start(st: ti.template(), method: ti.template()):
+    """Tick 0: the robots sense where they stand, the fields are built, nothing moves."""
+    for b in range(st.envs):
+        st.tick[b] = 0
+        build_hash(st, b)
+        sense_and_deposit(st, b, 0)
+        update_fields(st, method, b, 0)
+        measure(st, b, 0)
+
+
+@ti.kernel
+def advance(st: ti.template(), method: ti.template(), ticks: ti.i32, record_from: ti.i32,
+            record: ti.template()):
+    """Run up to `ticks` ticks in every environment that is not done; with `record`, store each tick's
+    poses at record[b, t - record_from]."""
+    for b in range(st.envs):
+        for _ in range(ticks):
+            if st.done[b] == 0 and st.tick[b] < st.max_ticks:
+                t = st.tick[b] + 1
+                tick(st, method, b, t)
+                st.tick[b] = t
+                if ti.static(record):
+                    for i in range(st.robots):
+                        p = st.pos[b, i]
+                        st.record[b, t - record_from, i] = ti.math.vec3(p.x, p.y, st.theta[b, i])
+
+
+@ti.kernel
+def scatter_start(st: ti.template(), gap: ti.f32):
+    """Seeded start: each robot moves up to gap/2 off its lattice point (so disks still do not overlap)
+    and gets a uniform random heading; then any wall contact is resolved."""
+    for b in range(st.envs):
+        seed = st.seed[b]
+        for i in range(st.robots):
+            a = 2.0 * math.pi * uniform(seed, i, 0, STREAM_PLACEMENT)
+            r = 0.5 * gap * ti.sqrt(uniform(seed, i, 1, STREAM_PLACEMENT))
+            st.pos[b, i] += r * ti.math.vec2(ti.cos(a), ti.sin(a))
+            st.theta[b, i] = math.pi * (2.0 * uniform(seed, i, 0, STREAM_HEADING) - 1.0)
+        build_hash(st, b)
+        resolve_collisions(st, b)

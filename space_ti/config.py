@@ -1,0 +1,169 @@
+"""The one typed configuration of a run: every parameter, its unit, default, bounds and why.
+
+SI units (metres, seconds, radians) here; the simulator converts to cells and ticks at one boundary
+(`space_ti.simulation.Simulation.__init__`). Loadable from TOML, overridable with ``key=value``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import sys
+from dataclasses import dataclass, field, fields
+from pathlib import Path
+from typing import Any
+
+from space_ti.errors import SpaceError
+
+if sys.version_info >= (3, 11):
+    import tomllib
+else:  # pragma: no cover
+    import tomli as tomllib
+
+
+def _p(default, unit: str, lo=None, hi=None, *, lo_open=False, hot=False, doc: str = ""):
+    return field(default=default, metadata=dict(unit=unit, lo=lo, hi=hi, lo_open=lo_open, hot=hot, doc=doc))
+
+
+@dataclass(frozen=True)
+class SimConfig:
+    # Robot: the ARGoS foot-bot.
+    robot_radius: float = _p(0.085, "m", 0.01, 1.0, doc="foot-bot body radius")
+    wheel_base: float = _p(0.14, "m", 0.01, 2.0, doc="foot-bot inter-wheel distance")
+    wheel_speed: float = _p(0.2, "m/s", 0.0, 2.0, lo_open=True, hot=True,
+                            doc="v, the wheel-speed bound of Layer 2; a cruise below the foot-bot's 0.3 m/s top speed")
+    tick: float = _p(0.1, "s", 0.001, 1.0, doc="control period; ARGoS runs 10 ticks per second")
+    # Sensing.
+    sensing_radius: float = _p(2.0, "m", 0.1, 20.0, doc="r_s, line-of-sight occupancy sensing radius")
+    rab_range: float = _p(0.8, "m", 0.05, 10.0, doc="range-and-bearing range; d_n may not exceed it")
+    proximity_range: float = _p(0.25, "m", 0.0, 2.0, lo_open=True, doc="reach of the 24 proximity rays beyond the body")
+    # Layer 2: reactive safety, identical for every method.
+    d_n: float = _p(0.5, "m", 0.0, 10.0, lo_open=True, hot=True, doc="personal-space radius of a(d) = max(0, 1 - d/d_n)")
+    w_n: float = _p(1.5, "1", 0.0, 100.0, hot=True, doc="neighbour-repulsion weight, the single shared safety parameter")
+    w_o: float = _p(1.0, "1", 0.0, 100.0, hot=True, doc="obstacle-avoidance weight of the proximity vector r_i")
+    # Layer 1: field guidance.
+    w_f: float = _p(1.0, "1", 0.0, 100.0, hot=True, doc="frontier-distance weight, the efficiency drive")
+    w_e: float = _p(0.4, "1", 0.0, 100.0, hot=True, doc="explore-pheromone weight (SPACE only)")
+    w_rho: float = _p(0.4, "1", 0.0, 100.0, hot=True, doc="density weight (SPACE and MMPF)")
+    gamma_e: float = _p(0.99, "1/tick", 0.0, 1.0, lo_open=True, hot=True, doc="explore-pheromone decay per tick")
+    gamma_rho: float = _p(0.7, "1/tick", 0.0, 1.0, lo_open=True, hot=True, doc="density decay per tick, much faster than gamma_e")
+    field_period: float = _p(1.0, "s", 0.0, 100.0, lo_open=True, doc="T_f, the period of the frontier-distance BFS")
+    # Baseline parameters (used only by their method).
+    w_t: float = _p(1.0, "1", 0.0, 100.0, hot=True, doc="lane: handed tangential (right-sidestep) weight")
+    walk_persistence: float = _p(0.9, "1", 0.0, 0.999, hot=True,
+                                 doc="random: wrapped-Cauchy concentration of the turning angle per tick")
+    # World discretisation and metrics.
+    cell_size: float = _p(0.1, "m", 0.02, 1.0, doc="occupancy-grid cell edge")
+    door_width: float = _p(0.9, "m", 0.2, 5.0, doc="width of doors carved to join isolated free components")
+    contact_clearance: float = _p(0.05, "m", 0.0, 1.0, doc="a pair is in contact when centres are closer than 2r + this")
+    startup_window: float = _p(5.0, "s", 0.0, 1e6, doc="contacts in this first stretch are placement artefacts, not counted")
+    coverage_target: float = _p(0.95, "1", 0.0, 1.0, lo_open=True, doc="the coverage that ends a run")
+    max_time: float = _p(1500.0, "s", 0.0, 1e7, lo_open=True, doc="a run that has not covered by then is censored")
+    overlap_tolerance: float = _p(0.002, "m", 0.0, 0.1, lo_open=True, doc="largest robot overlap the collision solver leaves")
+
+    def __post_init__(self):
+        for f in fields(self):
+            value = getattr(self, f.name)
+            if isinstance(value, bool) or not isinstance(value, (int, float)):
+                raise SpaceError(f"parameter {f.name}: expected a number, got {value!r}")
+            value = float(value)
+            if not math.isfinite(value):
+                raise SpaceError(f"parameter {f.name}: must be finite, got {value}")
+            m = f.metadata
+            lo, hi = m["lo"], m["hi"]
+            below = value <= lo if m["lo_open"] else value < lo
+            if (lo is not None and below) or (hi is not None and value > hi):
+                left = "(" if m["lo_open"] else "["
+                raise SpaceError(f"parameter {f.name}: {value} is outside {left}{lo}, {hi}] {m['unit']}")
+            object.__setattr__(self, f.name, value)
+        if self.d_n > self.rab_range:
+            raise SpaceError(f"parameter d_n: {self.d_n} m exceeds rab_range {self.rab_range} m")
+        if self.cell_size > 2 * self.robot_radius * 4:
+            raise SpaceError(f"parameter cell_size: {self.cell_size} m is too coarse for robot_radius {self.robot_radius} m")
+
+    # Conversions to the kernel units, in one place.
+    def ticks(self, seconds: float) -> int:
+        return max(1, int(round(seconds / self.tick)))
+
+    @property
+    def field_period_ticks(self) -> int:
+        return self.ticks(self.field_period)
+
+    @property
+    def startup_ticks(self) -> int:
+        return int(round(self.startup_window / self.tick))
+
+    @property
+    def max_ticks(self) -> int:
+        return self.ticks(self.max_time)
+
+    def to_dict(self) -> dict[str, float]:
+        return dataclasses.asdict(self)
+
+    def replace(self, **changes: Any) -> "SimConfig":
+        unknown = sorted(set(changes) - set(names()))
+        if unknown:
+            raise SpaceError(f"unknown configuration key {unknown[0]!r} (see `space-ti params`)")
+        return dataclasses.replace(self, **changes)
+
+    @classmethod
+    def from_dict(cls, data: dict[str, Any], origin: str = "configuration") -> "SimConfig":
+        unknown = sorted(set(data) - set(names()))
+        if unknown:
+            raise SpaceError(f"{origin}: unknown configuration key {unknown[0]!r}")
+        return cls(**data)
+
+
+def names() -> list[str]:
+    return [f.name for f in fields(SimConfig)]
+
+
+def hot_names() -> list[str]:
+    return [f.name for f in fields(SimConfig) if f.metadata["hot"]]
+
+
+def describe() -> list[tuple[str, float, str, str]]:
+    """(name, default, unit, why) for every parameter, for `space-ti params` and the README."""
+    return [(f.name, f.default, f.metadata["unit"], f.metadata["doc"]) for f in fields(SimConfig)]
+
+
+def parse_assignments(items: list[str]) -> dict[str, float]:
+    """``["w_e=0.3", "d_n=0.4"]`` from the command line into a dict of floats."""
+    out: dict[str, float] = {}
+    for item in items:
+        key, sep, raw = item.partition("=")
+        key = key.strip()
+        if not sep or not key:
+            raise SpaceError(f"--set {item!r}: expected key=value")
+        if key not in names():
+            raise SpaceError(f"--set {item!r}: unknown configuration key {key!r}")
+        try:
+            out[key] = float(raw)
+        except ValueError:
+            raise SpaceError(f"--set {item!r}: {raw!r} is not a number") from None
+    return out
+
+
+def read_toml(path: str | Path) -> dict[str, Any]:
+    path = Path(path)
+    try:
+        with open(path, "rb") as fh:
+            return tomllib.load(fh)
+    except FileNotFoundError:
+        raise SpaceError(f"{path}: no such file") from None
+    except OSError as exc:
+        raise SpaceError(f"{path}: cannot read ({exc.strerror})") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise SpaceError(f"{path}: invalid TOML ({exc})") from None
+
+
+def load_config(path: str | Path | None = None, overrides: dict[str, float] | None = None) -> SimConfig:
+    """Defaults, then a TOML file's ``[sim]`` table (or its top level), then command-line overrides."""
+    data: dict[str, Any] = {}
+    origin = "configuration"
+    if path is not None:
+        raw = read_toml(path)
+        origin = str(path)
+        data = dict(raw.get("sim", raw))
+    data.update(overrides or {})
+    return SimConfig.from_dict(data, origin)

@@ -1,0 +1,27 @@
+"""Taichi start-up, once per process, on the CPU backend."""
+
+from __future__ import annotations
+
+import os
+
+_threads: int | None = None
+
+
+def init(threads: int | None = None) -> None:
+    """Initialise Taichi with `threads` CPU threads (default: all cores). A process keeps its first choice:
+    asking for another thread count later is an error, since kernels are compiled for the first."""
+    global _threads
+    import taichi as ti
+
+    want = threads or os.cpu_count() or 1
+    if _threads is not None:
+        if threads is not None and want != _threads:
+            raise RuntimeError(f"Taichi already runs with {_threads} threads in this process, not {want}")
+        return
+    ti.init(arch=ti.cpu, cpu_max_num_threads=want, offline_cache=True, log_level=ti.WARN,
+            default_fp=ti.f32, default_ip=ti.i32, random_seed=0)
+    _threads = want
+
+
+def threads() -> int | None:
+    return _threads

@@ -1,0 +1,300 @@
+"""`Simulation`: the Python side of a run. It converts SI parameters to cells and ticks (the one unit
+boundary), owns a `SwarmState`, and orchestrates the fused tick kernel; kernels do all the computing.
+"""
+
+from __future__ import annotations
+
+import math
+import weakref
+from dataclasses import dataclass
+
+import numpy as np
+
+from space_ti import runtime
+from space_ti.config import SimConfig
+from space_ti.errors import SpaceError
+from space_ti.maps import cspace_mask, place_robots, reachable_mask, start_point
+from space_ti.methods import method_class
+from space_ti.scenes import Scene
+
+# Cells a map may have before we refuse it, and the bytes each cell costs per environment.
+MAX_GRID_BYTES = 8 << 30
+BYTES_PER_CELL = 1 + 4 + 4 + 4 + 4 + 4 + 4
+
+
+@dataclass(frozen=True)
+class Layout:
+    """What a map means for a robot of a given radius: computed once per (map, radius)."""
+
+    cspace: np.ndarray
+    reach: np.ndarray
+    start: tuple[int, int]
+    reach_cells: int
+
+
+def layout_of(plan, radius: float) -> Layout:
+    cspace = cspace_mask(plan.occ, plan.cell, radius)
+    if not cspace.any():
+        raise SpaceError(f"{plan.name}: no free space is wide enough for a robot of radius {radius} m")
+    start = start_point(plan.occ, cspace)
+    reach = reachable_mask(plan.occ, plan.cell, radius, start)
+    return Layout(cspace, reach, start, int(reach.sum()))
+
+
+class _Pool:
+    """Released states by shape, so a sweep's next run on the same map reuses fields and compiled kernels."""
+
+    def __init__(self, keep: int = 2):
+        self.keep = keep
+        self.free: dict[tuple, list] = {}
+
+    def take(self, key):
+        items = self.free.get(key)
+        return items.pop() if items else None
+
+    def give(self, key, item) -> None:
+        self.free.setdefault(key, []).append(item)
+        while sum(len(v) for v in self.free.values()) > self.keep:
+            oldest = next(k for k, v in self.free.items() if v)
+            self.free[oldest].pop(0)[0].destroy()
+            if not self.free[oldest]:
+                del self.free[oldest]
+
+
+_pool = _Pool()
+
+
+class Simulation:
+    """B environments (one per seed) of one scene, stepping in lockstep; each stops at its own T_cov.
+
+    ``Simulation(scene, config, seed)`` is one run; ``seeds=[...]`` batches several seeds of the same scene.
+    """
+
+    def __init__(self, scene: Scene, config: SimConfig | None = None, seed: int = 1, *,
+                 seeds: list[int] | None = None, record: bool = False, threads: int | None = None,
+                 stop_at_target: bool = True):
+        runtime.init(threads)
+        import taichi as ti  # noqa: F401  (after init)
+        from space_ti.kernels import state as S
+
+        self.scene = scene
+        self.config = config or SimConfig()
+        self.seeds = [int(s) for s in (seeds if seeds is not None else [seed])]
+        if not self.seeds:
+            raise SpaceError("seeds: need at least one seed")
+        for s in self.seeds:
+            if not 0 <= s < 2**31:
+                raise SpaceError(f"seed {s}: must be in [0, 2^31)")
+        cfg, plan = self.config, scene.plan
+        if abs(plan.cell - cfg.cell_size) > 1e-9:
+            raise SpaceError(f"{plan.name}: map has {plan.cell} m cells but cell_size is {cfg.cell_size} m")
+        H, W = plan.occ.shape
+        B, N = len(self.seeds), scene.robots
+        need = H * W * B * BYTES_PER_CELL
+        if need > MAX_GRID_BYTES:
+            raise SpaceError(f"{plan.name}: {W} x {H} cells x {B} environments needs {need / 2**30:.1f} GiB "
+                             f"of fields, more than the {MAX_GRID_BYTES / 2**30:.0f} GiB limit")
+        self.layout = layout_of(plan, cfg.robot_radius)
+        self.start_xy = place_robots(plan.occ, plan.cell, cfg.robot_radius, N, self.layout.start,
+                                     gap=cfg.contact_clearance)
+        self.method_cls = method_class(scene.method)
+
+        # SI -> cells and ticks, here and nowhere else.
+        disk = S.sensing_disk(cfg.sensing_radius / plan.cell)
+        bucket = 2 * cfg.robot_radius + max(cfg.contact_clearance, 2 * cfg.wheel_speed * cfg.tick) + 0.01
+        bucket_cols = int(math.ceil(W * plan.cell / bucket)) + 1
+        self.max_ticks = cfg.max_ticks
+        self.record_chunk = 256 if record else 0
+        key = (B, N, H, W, disk.shape[0], self.max_ticks, bucket_cols, self.record_chunk, scene.method)
+        reused = _pool.take(key)
+        if reused is not None:
+            self.state, self.method = reused
+            self.state.load_map(plan.occ, self.layout.cspace, self.layout.reach, disk)
+        else:
+            self.state = S.SwarmState(B, N, plan.occ, self.layout.cspace, self.layout.reach, disk,
+                                      self.max_ticks, bucket_cols, self.record_chunk)
+            self.method = self.method_cls(self.state)
+        self._finalizer = weakref.finalize(self, _pool.give, key, (self.state, self.method))
+
+        consts = np.zeros(S.NUM_CONSTS, np.float32)
+        consts[S.C_RADIUS] = cfg.robot_radius
+        consts[S.C_CELL] = plan.cell
+        consts[S.C_DT] = cfg.tick
+        consts[S.C_WHEEL_BASE] = cfg.wheel_base
+        consts[S.C_PROX] = cfg.proximity_range
+        consts[S.C_CONTACT] = cfg.contact_clearance
+        consts[S.C_TOL] = cfg.overlap_tolerance
+        consts[S.C_BUCKET] = bucket
+        consts[S.C_FIELD_PERIOD] = cfg.field_period_ticks
+        consts[S.C_STARTUP] = cfg.startup_ticks
+        consts[S.C_TARGET_CELLS] = self.target_cells = int(math.ceil(cfg.coverage_target * self.layout.reach_cells))
+        consts[S.C_STOP_AT_TARGET] = 1.0 if stop_at_target else 0.0
+        consts[S.C_RAB] = cfg.rab_range
+        self.state.consts.from_numpy(consts)
+        self._reset()
+
+    # ----------------------------------------------------------------------------------------------
+    def _reset(self) -> None:
+        from space_ti.kernels import step
+        from space_ti.kernels.state import UNKNOWN
+
+        st = self.state
+        for f in (st.known, st.phi_v, st.phi_t, st.rho_v, st.rho_t, st.covered, st.done, st.tick,
+                  st.cover_curve, st.contact_curve, st.wall_curve, st.path_curve, st.vel, st.guide, st.cmd,
+                  st.vis_n):
+            f.fill(0)
+        assert UNKNOWN == 0
+        st.vis_cell.fill(-1)
+        st.seed.from_numpy(np.array(self.seeds, np.int32))
+        B, N = st.envs, st.robots
+        st.pos.from_numpy(np.broadcast_to(self.start_xy.astype(np.float32), (B, N, 2)).copy())
+        self._push_params()
+        self.method.reset(self.config, self.seeds)
+        step.scatter_start(st, self.config.contact_clearance)
+        step.start(st, self.method)
+        pose = np.concatenate([st.pos.to_numpy(), st.theta.to_numpy()[..., None]], axis=-1)
+        self._start_poses = pose.astype(np.float32)
+        self.ticks_done = 0
+        self._records: list[np.ndarray] = []
+
+    def _push_params(self) -> None:
+        from space_ti.kernels import state as S
+
+        cfg = self.config
+        row = np.zeros(S.NUM_PARAMS, np.float32)
+        row[S.P_V] = cfg.wheel_speed
+        row[S.P_DN] = cfg.d_n
+        row[S.P_WN] = cfg.w_n
+        row[S.P_WO] = cfg.w_o
+        row[S.P_GE] = cfg.gamma_e
+        row[S.P_GR] = cfg.gamma_rho
+        row[S.P_PERSIST] = cfg.walk_persistence
+        for col, value in self.method.weights(cfg).items():
+            row[col] = value
+        self.state.params.from_numpy(np.tile(row, (self.state.envs, 1)))
+        k = np.arange(S.POW_TABLE, dtype=np.float64)
+        self.state.pow_e.from_numpy(np.tile(np.power(cfg.gamma_e, k).astype(np.float32), (self.state.envs, 1)))
+        self.state.pow_r.from_numpy(np.tile(np.power(cfg.gamma_rho, k).astype(np.float32), (self.state.envs, 1)))
+
+    def set_params(self, **changes: float) -> None:
+        """Change hot parameters (sliders); they take effect on the next tick, without recompiling."""
+        from space_ti.config import hot_names
+
+        cold = sorted(set(changes) - set(hot_names()))
+        if cold:
+            raise SpaceError(f"parameter {cold[0]} cannot change during a run")
+        self.config = self.config.replace(**changes)
+        self._push_params()
+
+    # ----------------------------------------------------------------------------------------------
+    def step(self, ticks: int = 1) -> None:
+        """Advance every environment that is not done by up to `ticks` ticks."""
+        from space_ti.kernels import step
+
+        left = min(int(ticks), self.max_ticks - self.ticks_done)
+        while left > 0:
+            chunk = min(left, self.record_chunk) if self.record_chunk else left
+            step.advance(self.state, self.method, chunk, self.ticks_done + 1, bool(self.record_chunk))
+            if self.record_chunk:
+                self._records.append(self.state.record.to_numpy()[:, :chunk].copy())
+            self.ticks_done += chunk
+            left -= chunk
+
+    def run(self, check_every: int = 100) -> None:
+        """Step until every environment reached the coverage target or max ticks."""
+        while self.ticks_done < self.max_ticks and not self.finished():
+            self.step(check_every)
+
+    def finished(self) -> bool:
+        return bool(self.state.done.to_numpy().all())
+
+    def close(self) -> None:
+        """Give the fields back for reuse by the next simulation of the same shape."""
+        self._finalizer()
+
+    # ---------------------------------------------------------------------------------------------- views
+    @property
+    def envs(self) -> int:
+        return self.state.envs
+
+    def tick_of(self, env: int = 0) -> int:
+        return int(self.state.tick.to_numpy()[env])
+
+    def positions(self, env: int = 0) -> np.ndarray:
+        return self.state.pos.to_numpy()[env]
+
+    def headings(self, env: int = 0) -> np.ndarray:
+        return self.state.theta.to_numpy()[env]
+
+    def _grid(self, field, env: int) -> np.ndarray:
+        return field.to_numpy()[env].reshape(self.scene.plan.occ.shape)
+
+    def known_map(self, env: int = 0) -> np.ndarray:
+        """(H, W) int8: 0 unknown, 1 free, 2 obstacle."""
+        return self._grid(self.state.known, env)
+
+    def frontier_distance(self, env: int = 0) -> np.ndarray:
+        """D_f in cells as last computed; -1 where no frontier is reachable."""
+        from space_ti.kernels.state import FAR
+
+        d = self._grid(self.state.dist, env)
+        return np.where(d >= FAR, -1, d)
+
+    def _lazy(self, val, stamp, gamma: float, env: int) -> np.ndarray:
+        t = self.tick_of(env)
+        age = t - self._grid(stamp, env).astype(np.int64)
+        return (self._grid(val, env).astype(np.float64) * np.power(gamma, age)).astype(np.float32)
+
+    def explore_field(self, env: int = 0) -> np.ndarray:
+        return self._lazy(self.state.phi_v, self.state.phi_t, self.config.gamma_e, env)
+
+    def density_field(self, env: int = 0) -> np.ndarray:
+        return self._lazy(self.state.rho_v, self.state.rho_t, self.config.gamma_rho, env)
+
+    def coverage(self, env: int = 0) -> float:
+        return int(self.state.covered.to_numpy()[env]) / self.layout.reach_cells
+
+    def trajectory(self, env: int = 0) -> np.ndarray:
+        """Recorded poses (T + 1, N, 3) of x, y, theta from tick 0 (needs record=True)."""
+        if not self.record_chunk:
+            raise SpaceError("this simulation was not created with record=True")
+        return np.concatenate([self.start_pose(env)[None]] + [r[env] for r in self._records], axis=0)
+
+    def start_pose(self, env: int = 0) -> np.ndarray:
+        return self._start_poses[env]
+
+    # ---------------------------------------------------------------------------------------------- metrics
+    def metrics(self, env: int = 0) -> dict:
+        """Metrics of one environment, all in ticks and SI units, derived from the per-tick curves."""
+        st, cfg = self.state, self.config
+        last = self.tick_of(env)
+        cover = st.cover_curve.to_numpy()[env, : last + 1].astype(np.int64)
+        frac = cover / self.layout.reach_cells
+        hit = np.nonzero(cover >= self.target_cells)[0]
+        t_cov = int(hit[0]) if hit.size else None
+        end = t_cov if t_cov is not None else last
+        lo = min(cfg.startup_ticks, end)
+        counted = end - lo
+        n = st.robots
+        pairs = int(st.contact_curve.to_numpy()[env, lo + 1: end + 1].astype(np.int64).sum())
+        walls = int(st.wall_curve.to_numpy()[env, lo + 1: end + 1].astype(np.int64).sum())
+        path = float(st.path_curve.to_numpy()[env, 1: end + 1].astype(np.float64).sum())
+        area = float(cover[end]) * self.scene.plan.cell ** 2
+        per = (100.0 / (n * counted)) if counted > 0 else float("nan")
+        return {
+            "seed": self.seeds[env],
+            "t_cov": t_cov,
+            "censored": t_cov is None,
+            "ticks": end,
+            "coverage": float(frac[end]),
+            "contact_rate": pairs * per,
+            "wall_contact_rate": walls * per,
+            "contacts": pairs,
+            "wall_contacts": walls,
+            "path_length": path,
+            "path_per_area": path / area if area > 0 else float("nan"),
+            "coverage_curve": [round(float(x), 6) for x in frac[: end + 1]],
+        }
+
+    def all_metrics(self) -> list[dict]:
+        return [self.metrics(b) for b in range(self.envs)]
