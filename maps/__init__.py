@@ -1,0 +1,72 @@
+"""Floor plans for space-ti: readers for real map files, the procedural default, and map geometry.
+
+Grids are numpy uint8 (H, W), 1 = obstacle, 0 = free, indexed occ[iy, ix]; cell (ix, iy) covers
+x in [ix*cell, (ix+1)*cell) and y in [iy*cell, (iy+1)*cell) with y up (row 0 = smallest y). Every map
+is surrounded by at least one obstacle cell and, after loading, its free space is one 4-connected
+component (isolated rooms are joined by carved doors).
+"""
+
+from __future__ import annotations
+
+import hashlib
+from pathlib import Path
+
+from space_ti.errors import SpaceError
+
+from . import readers
+from .layout import (carve_doors, cspace_mask, describe, finish, geodesic_steps, place_robots, reachable_mask,
+                     remove_exterior, render_map_png, start_point)
+from .plan import MAX_CELLS, FloorPlan, check_positive, grid_shape
+from .procedural import build as _build_procedural
+
+__all__ = ["FloorPlan", "MAX_CELLS", "load_map", "procedural_map", "cspace_mask", "start_point", "reachable_mask",
+           "place_robots", "describe", "render_map_png", "remove_exterior", "carve_doors", "geodesic_steps"]
+
+SUFFIXES = (".json", ".world", ".yaml", ".yml", ".xml")
+
+
+def load_map(path, cell: float = 0.1, scale: float = 1.0, door_width: float = 0.9) -> FloorPlan:
+    path = Path(path)
+    label = path.name
+    cell = check_positive(label, "cell", cell)
+    scale = check_positive(label, "scale", scale)
+    door_width = check_positive(label, "door_width", door_width)
+    suffix = path.suffix.lower()
+    if suffix not in SUFFIXES:
+        raise SpaceError(f"{label}: unknown map format {path.suffix!r} (expected one of {', '.join(SUFFIXES)})")
+    try:
+        data = path.read_bytes()
+    except (OSError, ValueError) as e:
+        raise SpaceError(f"{label}: cannot read map file ({e.strerror or type(e).__name__})") from None
+    if suffix == ".json":
+        raw = readers.read_houseexpo(label, data, cell, scale)
+    elif suffix == ".world":
+        raw = readers.read_world(label, data, cell, scale)
+    elif suffix == ".xml":
+        raw = readers.read_kth_xml(label, data, cell, scale)
+    else:
+        raw = readers.read_ros_yaml(label, data, path, cell, scale)
+    occ, doors = finish(label, raw.occ, cell, door_width, raw.close_m)
+    h = hashlib.sha256(data)
+    for extra in raw.extra_bytes:
+        h.update(hashlib.sha256(extra).digest())
+    h.update(f"|cell={cell!r},scale={scale!r},door_width={door_width!r}".encode())
+    return FloorPlan(name=path.stem, occ=occ, cell=cell, source=str(path), doors_carved=doors,
+                     content_hash=h.hexdigest())
+
+
+def procedural_map(seed: int = 1, width: float = 24.0, height: float = 16.0, rooms: int = 10, cell: float = 0.1,
+                   door_width: float = 0.9) -> FloorPlan:
+    label = "procedural map"
+    width = check_positive(label, "width", width)
+    height = check_positive(label, "height", height)
+    cell = check_positive(label, "cell", cell)
+    door_width = check_positive(label, "door_width", door_width)
+    if int(rooms) != rooms or rooms < 1:
+        raise SpaceError(f"{label}: rooms must be a positive integer, got {rooms!r}")
+    grid_shape(label, width, height, cell, 1)
+    params = f"seed={int(seed)},width={width!r},height={height!r},rooms={int(rooms)},cell={cell!r},door_width={door_width!r}"
+    occ = _build_procedural(int(seed), width, height, int(rooms), cell, door_width)
+    occ, doors = finish(label, occ, cell, door_width, close_m=0.0)
+    return FloorPlan(name=f"procedural-s{int(seed)}", occ=occ, cell=cell, source=f"procedural:{params}",
+                     doors_carved=doors, content_hash=hashlib.sha256(params.encode()).hexdigest())

@@ -1,0 +1,250 @@
+"""Post-processing of raw grids (exterior removal, door carving) and the geometry the simulator asks of a map."""
+
+from __future__ import annotations
+
+import math
+import os
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+from space_ti.errors import SpaceError
+
+MIN_ROOM_M2 = 1.0           # isolated free space smaller than this is a drawing artefact, not a room
+
+
+def _disk(r_cells: float) -> np.ndarray:
+    k = int(math.floor(r_cells))
+    d = np.arange(-k, k + 1)
+    return (np.hypot(d[:, None], d[None, :]) <= r_cells + 1e-9).astype(np.uint8)
+
+
+def _components(mask: np.ndarray):
+    n, labels, stats, _ = cv2.connectedComponentsWithStats(mask.astype(np.uint8), connectivity=4)
+    return n, labels, stats[:, cv2.CC_STAT_AREA]
+
+
+def remove_exterior(occ: np.ndarray, cell: float, close_m: float) -> np.ndarray:
+    """Turn the free space around the building into obstacle.
+
+    The outside is what a flood from the array edge reaches once openings narrower than close_m are
+    closed (obstacles dilated by close_m/2); dilating that flood back by the same amount recovers the
+    outside right up to the outer walls.
+    """
+    r = close_m / 2 / cell
+    pad = int(math.ceil(r)) + 2
+    obst = np.pad(occ, pad, constant_values=0)
+    disk = _disk(r)
+    closed_free = cv2.dilate(obst, disk) == 0
+    _, labels, _ = _components(closed_free)
+    seed = labels[0, 0]
+    outside = (labels == seed) if seed else np.zeros_like(closed_free)
+    outside = (cv2.dilate(outside.astype(np.uint8), disk) > 0) & (obst == 0)
+    out = obst.copy()
+    out[outside] = 1
+    return out[pad:-pad, pad:-pad]
+
+
+def carve_doors(occ: np.ndarray, cell: float, door_width: float, min_area_m2: float = MIN_ROOM_M2) -> tuple[np.ndarray, int]:
+    """Join every free component of at least min_area_m2 to the largest one with straight doors.
+
+    Components are joined nearest-first to the growing main building, so a room behind another room gets a
+    door into its neighbour rather than a tunnel to the far-away main one.
+    """
+    occ = occ.copy()
+    n, labels, areas = _components(occ == 0)
+    if n <= 1:
+        return occ, 0
+    small = np.flatnonzero(areas * cell * cell < min_area_m2)
+    small = small[small > 0]
+    main = 1 + int(np.argmax(areas[1:]))
+    occ[np.isin(labels, small[small != main])] = 1
+    doors = 0
+    half = door_width / cell / 2
+    for _ in range(n):
+        n, labels, areas = _components(occ == 0)
+        if n <= 2:
+            break
+        main = 1 + int(np.argmax(areas[1:]))
+        not_main = (labels != main).astype(np.uint8)
+        dist, nearest = cv2.distanceTransformWithLabels(not_main, cv2.DIST_L2, 5, labelType=cv2.DIST_LABEL_PIXEL)
+        others = (labels > 0) & (labels != main)
+        d = np.where(others, dist, np.inf)
+        p = np.unravel_index(int(np.argmin(d)), d.shape)
+        main_cells = np.argwhere(not_main == 0)       # DIST_LABEL_PIXEL numbers zero pixels in raster order
+        q = main_cells[nearest[p] - 1]
+        a = np.array([p[1], p[0]], float)
+        b = np.array([q[1], q[0]], float)
+        v = b - a
+        v = v / (np.linalg.norm(v) or 1.0)
+        nrm = np.array([-v[1], v[0]]) * half
+        # Running the door half its width past both ends makes it a real opening even when the nearest
+        # pair of cells meets across a wall corner, where the straight gap between them is a mere slit.
+        a, b = a - v * half, b + v * half
+        rect = np.array([a - nrm, b - nrm, b + nrm, a + nrm])
+        pts = np.round(rect * 256).astype(np.int32).reshape(-1, 1, 2)
+        cv2.fillConvexPoly(occ, pts, 0, cv2.LINE_8, 8)
+        cv2.line(occ, (int(p[1]), int(p[0])), (int(q[1]), int(q[0])), 0, 1, cv2.LINE_4)
+        occ[[0, -1], :] = 1
+        occ[:, [0, -1]] = 1
+        doors += 1
+    return occ, doors
+
+
+def crop_to_free(label: str, occ: np.ndarray) -> np.ndarray:
+    """Crop to the free cells' bounding box plus one obstacle cell on every side."""
+    ys, xs = np.nonzero(occ == 0)
+    if len(ys) == 0:
+        raise SpaceError(f"{label}: no free space left (after removing the exterior and specks under {MIN_ROOM_M2} m²)")
+    out = np.ones((ys.max() - ys.min() + 3, xs.max() - xs.min() + 3), np.uint8)
+    out[1:-1, 1:-1] = occ[ys.min():ys.max() + 1, xs.min():xs.max() + 1]
+    return out
+
+
+def finish(label: str, occ: np.ndarray, cell: float, door_width: float, close_m: float) -> tuple[np.ndarray, int]:
+    """Exterior removal (when close_m > 0), door carving, cropping: what every map goes through."""
+    if close_m > 0:
+        occ = remove_exterior(occ, cell, close_m)
+    occ, doors = carve_doors(crop_to_free(label, occ), cell, door_width)
+    return crop_to_free(label, occ), doors
+
+
+# ---------------------------------------------------------------- geometry for the simulator
+
+def _body_kernel(cell: float, radius: float) -> np.ndarray:
+    """Offsets (dy, dx) of obstacle cells whose square comes closer than radius to a cell centre."""
+    r = radius / cell
+    k = int(math.ceil(r + 0.5))
+    d = np.arange(-k, k + 1)
+    gap = np.maximum(np.abs(d) - 0.5, 0.0)
+    return (np.hypot(gap[:, None], gap[None, :]) < r).astype(np.uint8)
+
+
+def cspace_mask(occ: np.ndarray, cell: float, radius: float) -> np.ndarray:
+    """Cells whose centre is at least `radius` from every obstacle cell's square."""
+    if radius <= 0:
+        return occ == 0
+    return (cv2.dilate(occ.astype(np.uint8), _body_kernel(cell, radius), borderValue=1) == 0)
+
+
+def start_point(occ: np.ndarray, cspace: np.ndarray) -> tuple[int, int]:
+    """(iy, ix) of the most open robot-feasible cell; ties go to the smallest (iy, ix)."""
+    if not cspace.any():
+        raise SpaceError("map has no free cell where a robot body fits")
+    dt = cv2.distanceTransform((occ == 0).astype(np.uint8), cv2.DIST_L2, cv2.DIST_MASK_PRECISE)
+    dt = np.where(cspace, dt, -1.0)
+    iy, ix = np.unravel_index(int(np.argmax(dt)), dt.shape)
+    return int(iy), int(ix)
+
+
+def _component_at(mask: np.ndarray, start: tuple[int, int]) -> np.ndarray:
+    if not mask[start]:
+        raise SpaceError(f"start cell {start} is not in configuration space")
+    _, labels, _ = _components(mask)
+    return labels == labels[start]
+
+
+def reachable_mask(occ: np.ndarray, cell: float, radius: float, start: tuple[int, int]) -> np.ndarray:
+    """Free cells a robot body can cover: its centre's component, grown by the body radius."""
+    comp = _component_at(cspace_mask(occ, cell, radius), start)
+    grown = cv2.dilate(comp.astype(np.uint8), _disk(math.ceil(radius / cell))) > 0
+    return grown & (occ == 0)
+
+
+def geodesic_steps(mask: np.ndarray, start: tuple[int, int]) -> np.ndarray:
+    """4-connected BFS step count from start within mask (-1 where unreachable)."""
+    h, w = mask.shape
+    flat = mask.ravel()
+    dist = np.full(h * w, -1, np.int64)
+    s = start[0] * w + start[1]
+    dist[s] = 0
+    front = np.array([s])
+    step = 0
+    while front.size:
+        step += 1
+        x = front % w
+        cand = np.concatenate([front[x > 0] - 1, front[x < w - 1] + 1, front - w, front + w])
+        cand = cand[(cand >= 0) & (cand < h * w)]
+        cand = np.unique(cand[flat[cand] & (dist[cand] < 0)])
+        dist[cand] = step
+        front = cand
+    return dist.reshape(h, w)
+
+
+def place_robots(occ: np.ndarray, cell: float, radius: float, n: int, start: tuple[int, int],
+                 gap: float = 0.05, name: str = "the map") -> np.ndarray:
+    """(n, 2) world positions on a hex lattice around the start, nearest (geodesically) first."""
+    if n <= 0:
+        raise SpaceError(f"number of robots must be positive, got {n}")
+    cs = cspace_mask(occ, cell, radius)
+    comp = _component_at(cs, start)
+    steps = geodesic_steps(comp, start)
+    s = 2 * radius + gap
+    x0, y0 = (start[1] + 0.5) * cell, (start[0] + 0.5) * cell
+    ys, xs = np.nonzero(comp)
+    ny = int(math.ceil(max(abs(ys.min() - start[0]), abs(ys.max() - start[0]) + 1) * cell / (s * math.sqrt(3) / 2))) + 1
+    nx = int(math.ceil(max(abs(xs.min() - start[1]), abs(xs.max() - start[1]) + 1) * cell / s)) + 1
+    j, i = np.mgrid[-ny:ny + 1, -nx:nx + 1]
+    px = (x0 + s * (i + 0.5 * (j % 2))).ravel()
+    py = (y0 + s * j * math.sqrt(3) / 2).ravel()
+    cx, cy = np.floor(px / cell).astype(np.int64), np.floor(py / cell).astype(np.int64)
+    h, w = occ.shape
+    ok = (cx >= 0) & (cx < w) & (cy >= 0) & (cy < h)
+    px, py, cx, cy = px[ok], py[ok], cx[ok], cy[ok]
+    ok = comp[cy, cx]
+    px, py, cx, cy = px[ok], py[ok], cx[ok], cy[ok]
+    # A lattice point off its cell centre can be closer to a wall than the cell centre: check the disk exactly.
+    k = int(math.ceil(radius / cell)) + 1
+    clear = np.ones(len(px), bool)
+    for dy in range(-k, k + 1):
+        for dx in range(-k, k + 1):
+            ox, oy = np.clip(cx + dx, 0, w - 1), np.clip(cy + dy, 0, h - 1)
+            hit = occ[oy, ox] == 1
+            gx = np.maximum(np.maximum(ox * cell - px, px - (ox + 1) * cell), 0.0)
+            gy = np.maximum(np.maximum(oy * cell - py, py - (oy + 1) * cell), 0.0)
+            clear &= ~(hit & (np.hypot(gx, gy) < radius))
+    px, py, cx, cy = px[clear], py[clear], cx[clear], cy[clear]
+    if len(px) < n:
+        raise SpaceError(f"{n} robots do not fit in the start area of {name}: room for {len(px)}")
+    order = np.lexsort((px, py, np.hypot(px - x0, py - y0), steps[cy, cx]))
+    return np.stack([px[order[:n]], py[order[:n]]], axis=1)
+
+
+def describe(plan, radius: float = 0.085) -> dict:
+    occ, cell = plan.occ, plan.cell
+    cs = cspace_mask(occ, cell, radius)
+    start = start_point(occ, cs)
+    reach = reachable_mask(occ, cell, radius, start)
+    return {
+        "name": plan.name,
+        "width_m": round(plan.width_m, 3),
+        "height_m": round(plan.height_m, 3),
+        "cells": [int(occ.shape[1]), int(occ.shape[0])],
+        "cell_m": cell,
+        "free_m2": round(float((occ == 0).sum()) * cell * cell, 2),
+        "reachable_m2": round(float(reach.sum()) * cell * cell, 2),
+        "doors_carved": plan.doors_carved,
+        "start_m": [round((start[1] + 0.5) * cell, 3), round((start[0] + 0.5) * cell, 3)],
+    }
+
+
+def render_map_png(plan, path, scale_px: int = 4, radius: float = 0.085) -> None:
+    occ = plan.occ
+    cs = cspace_mask(occ, plan.cell, radius)
+    start = start_point(occ, cs)
+    reach = reachable_mask(occ, plan.cell, radius, start)
+    img = np.full(occ.shape + (3,), 255, np.uint8)
+    img[reach] = (235, 215, 190)                      # BGR light blue: where robot bodies can go
+    img[occ == 1] = (40, 40, 40)
+    img = np.repeat(np.repeat(img, scale_px, axis=0), scale_px, axis=1)
+    c = (int((start[1] + 0.5) * scale_px), int((start[0] + 0.5) * scale_px))
+    cv2.circle(img, c, max(3, 2 * scale_px), (0, 0, 220), -1)
+    img = img[::-1]                                   # grid row 0 is the smallest y; image row 0 is the top
+    ok, buf = cv2.imencode(".png", np.ascontiguousarray(img))
+    if not ok:
+        raise SpaceError(f"{path}: could not encode the map image")
+    path = Path(path)
+    tmp = path.with_name(path.name + f".tmp{os.getpid()}")
+    tmp.write_bytes(buf.tobytes())
+    os.replace(tmp, path)
