@@ -156,6 +156,7 @@ class Simulation:
         self._start_poses = pose.astype(np.float32)
         self.ticks_done = 0
         self._records: list[np.ndarray] = []
+        step.advance(st, self.method, 0, 1, bool(self.record_chunk))  # compile now, not in the first step
 
     def _push_params(self) -> None:
         from space_ti.kernels import state as S

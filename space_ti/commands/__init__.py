@@ -1,0 +1,1 @@
+"""Subcommands of `space-ti`; shared argument groups live in `common`."""
