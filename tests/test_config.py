@@ -1,0 +1,42 @@
+import math
+
+import pytest
+
+from space_ti.config import SimConfig, describe, load_config, parse_assignments
+from space_ti.errors import SpaceError
+
+
+def test_defaults_are_valid_and_documented():
+    cfg = SimConfig()
+    assert cfg.robot_radius == 0.085
+    for name, default, unit, doc in describe():
+        assert unit and doc, name
+
+
+def test_units_convert_at_one_boundary():
+    cfg = SimConfig(tick=0.1, field_period=1.0, max_time=1500.0, startup_window=5.0)
+    assert (cfg.field_period_ticks, cfg.max_ticks, cfg.startup_ticks) == (10, 15000, 50)
+
+
+@pytest.mark.parametrize("key,value,match", [
+    ("gamma_e", 0.0, "outside"), ("gamma_e", 1.5, "outside"), ("w_n", -1.0, "outside"),
+    ("wheel_speed", math.nan, "finite"), ("d_n", 5.0, "exceeds rab_range"), ("robot_radius", "big", "number"),
+])
+def test_impossible_parameters_are_refused(key, value, match):
+    with pytest.raises(SpaceError, match=match):
+        SimConfig(**{key: value})
+
+
+def test_toml_and_overrides(tmp_path):
+    f = tmp_path / "c.toml"
+    f.write_text("[sim]\nw_e = 0.25\nd_n = 0.4\n")
+    cfg = load_config(f, parse_assignments(["d_n=0.3"]))
+    assert (cfg.w_e, cfg.d_n) == (0.25, 0.3)
+    f.write_text("[sim]\nbogus = 1\n")
+    with pytest.raises(SpaceError, match="unknown configuration key 'bogus'"):
+        load_config(f)
+    f.write_text("[sim\n")
+    with pytest.raises(SpaceError, match="invalid TOML"):
+        load_config(f)
+    with pytest.raises(SpaceError, match="expected key=value"):
+        parse_assignments(["w_e"])

@@ -1,0 +1,98 @@
+"""The core run: a procedural building is explored to the target, reproducibly, through the API and CLI."""
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from space_ti import SimConfig
+from space_ti.errors import SpaceError
+from space_ti.scenes import Scene, make_plan
+from space_ti.simulation import Simulation
+
+ROBOTS = 32
+
+
+@pytest.fixture(scope="module")
+def plan():
+    return make_plan()
+
+
+def test_space_covers_the_procedural_building(plan):
+    sim = Simulation(Scene(plan, "space", ROBOTS), SimConfig(), seed=1)
+    sim.run()
+    m = sim.metrics()
+    assert not m["censored"]
+    assert m["coverage"] >= 0.95
+    assert m["coverage_curve"][m["t_cov"]] >= 0.95 > m["coverage_curve"][m["t_cov"] - 1]
+    assert np.all(np.diff(m["coverage_curve"]) >= 0)
+    assert m["path_per_area"] > 0
+    assert sim.tick_of() == m["t_cov"], "an environment stops at its own T_cov"
+    sim.close()
+
+
+def test_same_seed_same_run_other_seed_other_run(plan):
+    def run(seed):
+        sim = Simulation(Scene(plan, "space", ROBOTS), SimConfig(max_time=40.0), seed=seed, record=True)
+        sim.run()
+        out = sim.metrics(), sim.trajectory()
+        sim.close()
+        return out
+
+    (m1, t1), (m2, t2), (m3, t3) = run(5), run(5), run(6)
+    assert m1 == m2
+    assert np.array_equal(t1, t2)
+    assert t1.shape == (401, ROBOTS, 3)
+    assert not np.array_equal(t1, t3)
+
+
+def test_live_parameter_change_takes_effect(plan):
+    cfg = SimConfig(max_time=20.0)
+    base = Simulation(Scene(plan, "space", ROBOTS), cfg, seed=2)
+    base.step(100)
+    ref = base.positions().copy()
+    base.close()
+    sim = Simulation(Scene(plan, "space", ROBOTS), cfg, seed=2)
+    sim.step(50)
+    sim.set_params(w_e=0.0, w_rho=0.0, d_n=0.3)
+    sim.step(50)
+    assert not np.array_equal(sim.positions(), ref)
+    assert sim.config.w_e == 0.0
+    with pytest.raises(SpaceError, match="cell_size"):
+        sim.set_params(cell_size=0.2)
+    sim.close()
+
+
+def test_fields_have_the_paper_meaning(plan):
+    sim = Simulation(Scene(plan, "space", ROBOTS), SimConfig(), seed=3)
+    sim.step(30)
+    known = sim.known_map()
+    phi, rho, dist = sim.explore_field(), sim.density_field(), sim.frontier_distance()
+    assert (phi >= 0).all() and (rho >= 0).all()
+    assert phi[known == 0].max() == 0, "only sensed cells carry explore pheromone"
+    assert dist[known != 1].max() == -1, "D_f is defined on known free cells only"
+    assert (dist == 0).sum() > 0, "frontier cells are sources of D_f"
+    sim.close()
+
+
+def test_too_many_robots_is_a_clear_error(plan):
+    with pytest.raises(SpaceError, match="do not fit"):
+        Simulation(Scene(plan, "space", 100000), SimConfig(), seed=1)
+
+
+def test_cli_run_writes_results(tmp_path):
+    out = tmp_path / "run.json"
+    snap = tmp_path / "end.png"
+    proc = subprocess.run([sys.executable, "-m", "space_ti.cli", "run", "--robots", str(ROBOTS), "--seed", "4",
+                           "--set", "max_time=30", "--out", str(out), "--snapshot", str(snap)],
+                          capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 0, proc.stderr
+    line = proc.stdout.strip().splitlines()[-1]
+    assert "T_cov=" in line and "contact rate=" in line and "robot-ticks/s" in line
+    doc = json.loads(out.read_text())
+    assert doc["config"]["max_time"] == 30.0 and doc["robots"] == ROBOTS and doc["method"] == "space"
+    assert doc["metrics"]["censored"] is True and doc["metrics"]["ticks"] == 300
+    assert doc["space_ti_version"]
+    assert snap.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
