@@ -1,0 +1,40 @@
+"""`space-ti report`: Table I (Markdown, LaTeX, CSV), Fig. 1 (PNG, PDF) and their numbers (JSON)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from space_ti.errors import SpaceError
+
+
+def register(sub) -> None:
+    p = sub.add_parser("report", help="Table I and Fig. 1 from a sweep's results database")
+    p.add_argument("db", metavar="results.sqlite", help="database written by `space-ti sweep`")
+    p.add_argument("-o", "--out", default="report", metavar="DIR", help="output folder (default ./report)")
+    p.set_defaults(func=main)
+
+
+def report(db: str, out: str) -> dict[str, Path]:
+    from space_ti.sweep.db import Store
+    from space_ti.sweep.report import write_report
+
+    out_dir = Path(out)
+    if out_dir.exists() and not out_dir.is_dir():
+        raise SpaceError(f"{out_dir}: exists and is not a folder")
+    with Store(db, create=False) as store:
+        rows = store.rows("ok")
+        failed = store.count("failed")
+    if not rows:
+        raise SpaceError(f"{db}: holds no finished runs to report")
+    out_dir.mkdir(parents=True, exist_ok=True)
+    paths = write_report(rows, out_dir)
+    note = f" ({failed} failed runs left out; `space-ti sweep ... --retry-failed` reruns them)" if failed else ""
+    print(f"report of {len(rows)} runs{note}:")
+    for path in paths.values():
+        print(f"  {path}")
+    return paths
+
+
+def main(args) -> int:
+    report(args.db, args.out)
+    return 0

@@ -1,0 +1,58 @@
+"""`space-ti sweep`: run a preset's cartesian product of runs into a resumable SQLite database."""
+
+from __future__ import annotations
+
+from space_ti.commands.common import positive_int
+
+
+def add_selection_args(p) -> None:
+    p.add_argument("--maps-dir", metavar="DIR",
+                   help="where preset map paths are looked up (default $SPACE_TI_MAPS, else ../shared/maps)")
+    p.add_argument("--workers", type=positive_int, default=None,
+                   help="worker processes, one Taichi thread each (default: one per core)")
+    p.add_argument("--where", action="append", default=[], metavar="FIELD=V1,V2",
+                   help="only runs with these values of N, method, map or seed (repeatable)")
+    p.add_argument("--quick", action="store_true", help="the preset's [quick] selection: a few maps, seeds, sizes")
+    p.add_argument("--executor", choices=("local", "dask"), default="local",
+                   help="local process pool (default) or Dask distributed")
+    p.add_argument("--scheduler", metavar="ADDR", help="Dask scheduler address (default: start a LocalCluster)")
+    p.add_argument("--retry-failed", action="store_true", help="rerun runs stored as failed")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+
+
+def register(sub) -> None:
+    p = sub.add_parser("sweep", help="run a preset's sweep into a results database (resumable)")
+    p.add_argument("preset", metavar="PRESET_OR_FILE", help="a preset name (see scenes/) or a preset .toml file")
+    p.add_argument("--db", default="results.sqlite", metavar="FILE", help="results database (default results.sqlite)")
+    p.add_argument("--all", action="store_true", help="every map the preset's all_maps globs match")
+    p.add_argument("--batch-seeds", type=positive_int, metavar="K",
+                   help="at most K seeds per batched simulation (default: the preset's batch_seeds)")
+    add_selection_args(p)
+    p.set_defaults(func=main)
+
+
+def sweep_preset(preset_name: str, args, db: str, *, all_maps: bool = False, batch_seeds: int | None = None):
+    from space_ti.io import check_writable
+    from space_ti.sweep.preset import expand, load_preset, maps_dir_from, parse_where
+    from space_ti.sweep.runner import default_workers, run_sweep
+
+    check_writable(db)
+    where = parse_where(args.where)
+    preset = load_preset(preset_name, quick=args.quick, all_maps=all_maps)
+    tasks = expand(preset, maps_dir_from(args.maps_dir), where, batch_seeds)
+    runs = sum(len(t.runs) for t in tasks)
+    workers = args.workers or default_workers()
+    maps = len({t.map_spec for t in tasks})
+    print(f"{preset.name}: {runs} runs ({maps} maps, {len(tasks)} tasks) into {db} with {workers} "
+          f"{args.executor} workers")
+    stats = run_sweep(tasks, db, sweep=preset.name, workers=workers, executor=args.executor,
+                      scheduler=args.scheduler, retry_failed=args.retry_failed, quiet=args.quiet)
+    print(f"{preset.name}: {stats.done} runs done, {stats.failed} failed, {stats.skipped} already stored; "
+          f"{stats.seconds:.0f} s, {stats.runs_per_minute:.1f} runs/min, "
+          f"{stats.robot_ticks_per_second:,.0f} robot-ticks/s")
+    return stats
+
+
+def main(args) -> int:
+    stats = sweep_preset(args.preset, args, args.db, all_maps=args.all, batch_seeds=args.batch_seeds)
+    return 1 if stats.failed else 0

@@ -1,0 +1,136 @@
+"""The sweep's results database: one SQLite row per run, keyed by the run's content key.
+
+WAL journal and synchronous=FULL make every committed run survive a kill or a power loss; each run is
+its own transaction, so an interrupted sweep loses at most the runs still computing. Only the driving
+process writes; workers hand their results back to it.
+"""
+
+from __future__ import annotations
+
+import json
+import sqlite3
+import zlib
+from pathlib import Path
+
+import numpy as np
+
+from space_ti.errors import SpaceError
+
+SCHEMA_VERSION = 1
+
+METRIC_COLUMNS = ("t_cov", "censored", "ticks", "coverage", "contact_rate", "wall_contact_rate", "contacts",
+                  "wall_contacts", "path_length", "path_per_area")
+
+_SCHEMA = f"""
+CREATE TABLE IF NOT EXISTS runs (
+    key TEXT PRIMARY KEY NOT NULL,
+    status TEXT NOT NULL CHECK (status IN ('ok', 'failed')),
+    error TEXT,
+    sweep TEXT NOT NULL,
+    dataset TEXT NOT NULL,
+    map TEXT NOT NULL,
+    map_spec TEXT NOT NULL,
+    map_hash TEXT NOT NULL,
+    method TEXT NOT NULL,
+    robots INTEGER NOT NULL,
+    seed INTEGER NOT NULL,
+    config TEXT NOT NULL,
+    t_cov INTEGER, censored INTEGER, ticks INTEGER, coverage REAL, contact_rate REAL, wall_contact_rate REAL,
+    contacts INTEGER, wall_contacts INTEGER, path_length REAL, path_per_area REAL,
+    coverage_curve BLOB,
+    batch_size INTEGER, setup_seconds REAL, run_seconds REAL, robot_ticks INTEGER,
+    versions TEXT, finished_at TEXT NOT NULL DEFAULT (strftime('%Y-%m-%dT%H:%M:%fZ', 'now'))
+);
+CREATE INDEX IF NOT EXISTS runs_group ON runs (dataset, robots, method);
+PRAGMA user_version = {SCHEMA_VERSION};
+"""
+
+_COLUMNS = ("key", "status", "error", "sweep", "dataset", "map", "map_spec", "map_hash", "method", "robots",
+            "seed", "config") + METRIC_COLUMNS + ("coverage_curve", "batch_size", "setup_seconds", "run_seconds",
+                                                  "robot_ticks", "versions")
+
+# A failed run may be replaced by a later attempt; a finished one never is.
+_UPSERT = (f"INSERT INTO runs ({', '.join(_COLUMNS)}) VALUES ({', '.join('?' * len(_COLUMNS))}) "
+           f"ON CONFLICT(key) DO UPDATE SET {', '.join(f'{c} = excluded.{c}' for c in _COLUMNS[1:])}, "
+           f"finished_at = excluded.finished_at WHERE runs.status = 'failed'")
+
+
+def encode_curve(curve) -> bytes:
+    return zlib.compress(np.asarray(curve, dtype="<f4").tobytes(), 6)
+
+
+def decode_curve(blob: bytes | None) -> np.ndarray:
+    if not blob:
+        return np.zeros(0, np.float32)
+    return np.frombuffer(zlib.decompress(blob), dtype="<f4")
+
+
+class Store:
+    def __init__(self, path: str | Path, *, create: bool = True):
+        self.path = Path(path)
+        if not create and not self.path.is_file():
+            raise SpaceError(f"{self.path}: no such results database")
+        try:
+            self.conn = sqlite3.connect(self.path, isolation_level=None, timeout=30.0)
+            version = self.conn.execute("PRAGMA user_version").fetchone()[0]
+            tables = {r[0] for r in self.conn.execute("SELECT name FROM sqlite_master WHERE type = 'table'")}
+        except sqlite3.DatabaseError as exc:
+            raise SpaceError(f"{self.path}: not a results database ({exc})") from None
+        foreign = (tables and "runs" not in tables) or version not in (0, SCHEMA_VERSION)
+        if foreign or (not tables and not create):
+            raise SpaceError(f"{self.path}: not a space-ti results database")
+        if create:
+            self.conn.execute("PRAGMA journal_mode = WAL")
+            self.conn.execute("PRAGMA synchronous = FULL")
+            self.conn.executescript(_SCHEMA)
+        self.conn.row_factory = sqlite3.Row
+
+    def close(self) -> None:
+        self.conn.close()
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+
+    def statuses(self) -> dict[str, str]:
+        return {k: s for k, s in self.conn.execute("SELECT key, status FROM runs")}
+
+    def put(self, row: dict) -> None:
+        """Store one run in its own transaction."""
+        values = [row.get(c) for c in _COLUMNS]
+        self.conn.execute("BEGIN IMMEDIATE")
+        try:
+            self.conn.execute(_UPSERT, values)
+            self.conn.execute("COMMIT")
+        except BaseException:
+            self.conn.execute("ROLLBACK")
+            raise
+
+    def rows(self, status: str | None = "ok") -> list[dict]:
+        sql = "SELECT * FROM runs" + (" WHERE status = ?" if status else "") + " ORDER BY dataset, robots, method, map, seed"
+        return [dict(r) for r in self.conn.execute(sql, (status,) if status else ())]
+
+    def count(self, status: str | None = None) -> int:
+        if status is None:
+            return self.conn.execute("SELECT COUNT(*) FROM runs").fetchone()[0]
+        return self.conn.execute("SELECT COUNT(*) FROM runs WHERE status = ?", (status,)).fetchone()[0]
+
+
+def result_row(task: dict, sweep: str, result: dict, versions: dict) -> dict:
+    """A database row from a worker's result for one seed of `task`."""
+    row = {"key": result["key"], "status": result["status"], "error": result.get("error"), "sweep": sweep,
+           "dataset": task["dataset"], "map": task["map_name"], "map_spec": task["map_spec"],
+           "map_hash": task["map_hash"], "method": task["method"], "robots": task["robots"],
+           "seed": result["seed"], "config": json.dumps(task["config"], sort_keys=True),
+           "batch_size": len(task["runs"]), "setup_seconds": result.get("setup_seconds"),
+           "run_seconds": result.get("run_seconds"), "robot_ticks": result.get("robot_ticks"),
+           "versions": json.dumps(versions, sort_keys=True)}
+    metrics = result.get("metrics")
+    if metrics:
+        for c in METRIC_COLUMNS:
+            value = metrics[c]
+            row[c] = int(value) if isinstance(value, bool) else value
+        row["coverage_curve"] = encode_curve(metrics["coverage_curve"])
+    return row

@@ -1,0 +1,278 @@
+"""Table I and Fig. 1 of the paper from a results database, plus the same numbers as JSON.
+
+Statistics are over every (map, seed) run of a (dataset, N, method) cell: mean and t-based 95 % CI.
+SPACE is compared with `frontier` on pairs with the same map, seed and N (paired t-test of the contact
+rates). A censored run did not reach the coverage target within max_time; its coverage time enters as
+the ticks it ran, a lower bound.
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+from collections import defaultdict
+from pathlib import Path
+
+from space_ti.io import atomic_path, write_json
+from space_ti.sweep.stats import paired_t_test, summarize
+
+METHOD_ORDER = ("frontier", "mmpf", "alloc", "lane", "space", "random")
+LABELS = {"frontier": "Front.", "mmpf": "MMPF", "alloc": "MinP", "lane": "Lane", "space": "SPACE",
+          "random": "Random"}
+BASELINE, OURS = "frontier", "space"
+OUTPUTS = ("table1.md", "table1.tex", "table1.csv", "results.json", "fig1.png", "fig1.pdf")
+
+
+def _method_order(methods) -> list[str]:
+    return [m for m in METHOD_ORDER if m in methods] + sorted(set(methods) - set(METHOD_ORDER))
+
+
+def _t_cov(row: dict) -> float:
+    return float(row["ticks"] if row["censored"] else row["t_cov"])
+
+
+def _compare(base: list[dict], ours: list[dict]) -> dict:
+    """SPACE against frontier on the (map, seed) pairs both have."""
+    b = {(r["map_hash"], r["seed"]): r for r in base}
+    o = {(r["map_hash"], r["seed"]): r for r in ours}
+    pairs = sorted(set(b) & set(o))
+    cr_b = [b[k]["contact_rate"] for k in pairs]
+    cr_o = [o[k]["contact_rate"] for k in pairs]
+    t, p, n = paired_t_test(cr_b, cr_o)
+    mean_b = summarize(cr_b).mean if pairs else math.nan
+    mean_o = summarize(cr_o).mean if pairs else math.nan
+    tb = summarize(_t_cov(b[k]) for k in pairs).mean if pairs else math.nan
+    to = summarize(_t_cov(o[k]) for k in pairs).mean if pairs else math.nan
+    return {
+        "pairs": n,
+        "gain": mean_b / mean_o if pairs and mean_o > 0 and mean_b > 0 else None,
+        "t": t, "p": p,
+        "no_more_contacts": (sum(o[k]["contacts"] <= b[k]["contacts"] for k in pairs) / len(pairs)) if pairs else None,
+        "delta_t_cov_pct": 100.0 * (to - tb) / tb if pairs and tb > 0 else None,
+    }
+
+
+def build(rows: list[dict]) -> dict:
+    """Every number of the report, as one JSON-ready document."""
+    cells: dict = defaultdict(list)
+    datasets: list[str] = []
+    for r in rows:
+        if r["dataset"] not in datasets:
+            datasets.append(r["dataset"])
+        cells[(r["dataset"], r["robots"], r["method"])].append(r)
+    out = {"datasets": []}
+    for ds in datasets:
+        ds_rows = [r for r in rows if r["dataset"] == ds]
+        methods = _method_order({r["method"] for r in ds_rows})
+        entry = {"dataset": ds, "maps": sorted({r["map"] for r in ds_rows}), "seeds": sorted({r["seed"] for r in ds_rows}),
+                 "methods": methods, "rows": []}
+        for n in sorted({r["robots"] for r in ds_rows}):
+            row = {"N": n, "methods": {}}
+            for m in methods:
+                runs = cells.get((ds, n, m), [])
+                if not runs:
+                    continue
+                row["methods"][m] = {
+                    "runs": len(runs),
+                    "censored": sum(bool(r["censored"]) for r in runs),
+                    "contact_rate": summarize(r["contact_rate"] for r in runs).as_dict(),
+                    "wall_contact_rate": summarize(r["wall_contact_rate"] for r in runs).as_dict(),
+                    "t_cov": summarize(_t_cov(r) for r in runs).as_dict(),
+                    "path_per_area": summarize(r["path_per_area"] for r in runs).as_dict(),
+                    "contacts": summarize(r["contacts"] for r in runs).as_dict(),
+                }
+            base, ours = cells.get((ds, n, BASELINE)), cells.get((ds, n, OURS))
+            row["space_vs_frontier"] = _compare(base, ours) if base and ours else None
+            if row["methods"]:
+                entry["rows"].append(row)
+        out["datasets"].append(entry)
+    return out
+
+
+# ---------------------------------------------------------------------------------------------- formatting
+def _num(x, digits: int = 3) -> str:
+    return "--" if x is None or (isinstance(x, float) and not math.isfinite(x)) else f"{x:.{digits}f}"
+
+
+def _p(p) -> str:
+    if p is None or not math.isfinite(p):
+        return "--"
+    return "<0.001" if p < 0.001 else f"{p:.3f}"
+
+
+def _row_min(row: dict, methods: list[str]) -> float | None:
+    means = [row["methods"][m]["contact_rate"]["mean"] for m in methods if m in row["methods"]]
+    means = [v for v in means if math.isfinite(v)]
+    return min(means) if means else None
+
+
+def _cells(row: dict, methods: list[str], bold, pm: str):
+    lo = _row_min(row, methods)
+    cells = []
+    for m in methods:
+        c = row["methods"].get(m)
+        if c is None:
+            cells.append("--")
+            continue
+        s = c["contact_rate"]
+        text = f"{_num(s['mean'])}{pm}{_num(s['ci95'])}"
+        cells.append(bold(text) if lo is not None and f"{s['mean']:.3f}" == f"{lo:.3f}" else text)
+    return cells
+
+
+def _space_cells(row: dict) -> list[str]:
+    ours = row["methods"].get(OURS)
+    cmp_ = row["space_vs_frontier"] or {}
+    time = _num(ours["t_cov"]["mean"], 0) if ours else "--"
+    delta = cmp_.get("delta_t_cov_pct")
+    gain = cmp_.get("gain")
+    frac = cmp_.get("no_more_contacts")
+    return [time, "--" if delta is None else f"{delta:+.0f}%", "--" if gain is None else f"{gain:.1f}x",
+            _p(cmp_.get("p")), "--" if frac is None else f"{100 * frac:.0f}%"]
+
+
+def _censored(row: dict) -> str:
+    total = sum(c["runs"] for c in row["methods"].values())
+    return f"{sum(c['censored'] for c in row['methods'].values())}/{total}"
+
+
+def _notes() -> list[str]:
+    return ["Contact rate: robot pairs within the contact clearance, per robot per 100 ticks, after the start-up "
+             "window; mean ± 95 % t-interval half-width over maps and seeds; row minimum in bold.",
+             "SPACE T_cov: mean ticks to the coverage target; Δ: its difference from frontier on the same "
+             "(map, seed) pairs (negative is faster); gain: frontier contact rate / SPACE contact rate; "
+             "p: two-sided paired t-test of the contact rates on those pairs; ≤: share of pairs where SPACE has "
+             "no more contacts than frontier.",
+             "Censored: runs that did not reach the coverage target within max_time; their T_cov counts as the "
+             "ticks run, a lower bound, so means that include them understate the coverage time."]
+
+
+
+def markdown(doc: dict) -> str:
+    lines = ["# Table I: contact rate and SPACE's efficiency and safety", ""]
+    for ds in doc["datasets"]:
+        methods = ds["methods"]
+        lines += [f"## {ds['dataset']}: {len(ds['maps'])} maps, {len(ds['seeds'])} seeds", ""]
+        head = ["N"] + [LABELS.get(m, m) for m in methods] + ["SPACE T_cov", "Δ", "gain", "p", "≤", "censored"]
+        lines += ["| " + " | ".join(head) + " |", "|" + "---:|" * len(head)]
+        for row in ds["rows"]:
+            cells = [str(row["N"])] + _cells(row, methods, lambda s: f"**{s}**", " ± ") + _space_cells(row)
+            lines.append("| " + " | ".join(cells + [_censored(row)]) + " |")
+        lines += ["", f"Path length per covered area (m/m²), {ds['dataset']}:", ""]
+        lines += ["| N | " + " | ".join(LABELS.get(m, m) for m in methods) + " |", "|" + "---:|" * (len(methods) + 1)]
+        for row in ds["rows"]:
+            vals = [_num(row["methods"][m]["path_per_area"]["mean"], 2) if m in row["methods"] else "--"
+                    for m in methods]
+            lines.append(f"| {row['N']} | " + " | ".join(vals) + " |")
+        lines.append("")
+    lines += ["Notes:", ""] + [f"- {n}" for n in _notes()] + [""]
+    return "\n".join(lines)
+
+
+def _tex_escape(s: str) -> str:
+    return s.replace("\\", r"\textbackslash{}").replace("&", r"\&").replace("%", r"\%").replace("_", r"\_") \
+        .replace("#", r"\#").replace("$", r"\$")
+
+
+def latex(doc: dict) -> str:
+    methods = _method_order({m for ds in doc["datasets"] for m in ds["methods"]})
+    ncol = 1 + len(methods) + 5
+    lines = [r"\begin{tabular}{@{}l" + "r" * (len(methods) + 5) + "@{}}", r"\toprule",
+             rf"& \multicolumn{{{len(methods)}}}{{c}}{{Contact rate (lower safer)}} & "
+             r"\multicolumn{5}{c}{SPACE eff.\ \& safety} \\",
+             "$N$ & " + " & ".join(LABELS.get(m, m) for m in methods) + r" & Time & $\Delta$ & gain & $p$ & $\le$ \\",
+             r"\midrule"]
+    for i, ds in enumerate(doc["datasets"]):
+        if i:
+            lines.append(r"\midrule")
+        lines.append(rf"\multicolumn{{{ncol}}}{{@{{}}l}}{{\textit{{{_tex_escape(ds['dataset'])}: "
+                     rf"{len(ds['maps'])} maps, {len(ds['seeds'])} seeds}}}}\\")
+        for row in ds["rows"]:
+            cells = [str(row["N"])] + _cells(row, methods, lambda s: rf"\textbf{{{s}}}", r" $\pm$ ")
+            cells += [_tex_escape(c).replace("<", "$<$").replace("≤", r"$\le$") for c in _space_cells(row)]
+            lines.append(" & ".join(cells) + r" \\")
+    lines += [r"\bottomrule", r"\end{tabular}", ""]
+    lines += ["% " + _tex_escape(n) for n in _notes()]
+    return "\n".join(lines) + "\n"
+
+
+def csv_rows(doc: dict) -> list[list]:
+    methods = _method_order({m for ds in doc["datasets"] for m in ds["methods"]})
+    head = ["dataset", "N"]
+    for m in methods:
+        head += [f"{m}_contact_rate", f"{m}_contact_rate_ci95", f"{m}_t_cov", f"{m}_path_per_area", f"{m}_runs",
+                 f"{m}_censored"]
+    head += ["space_delta_t_cov_pct", "safety_gain", "p_value", "no_more_contacts_frac", "pairs"]
+    out = [head]
+    for ds in doc["datasets"]:
+        for row in ds["rows"]:
+            line = [ds["dataset"], row["N"]]
+            for m in methods:
+                c = row["methods"].get(m)
+                line += ([c["contact_rate"]["mean"], c["contact_rate"]["ci95"], c["t_cov"]["mean"],
+                          c["path_per_area"]["mean"], c["runs"], c["censored"]] if c else [""] * 6)
+            cmp_ = row["space_vs_frontier"] or {}
+            line += [cmp_.get("delta_t_cov_pct", ""), cmp_.get("gain", ""),
+                     cmp_.get("p", ""), cmp_.get("no_more_contacts", ""), cmp_.get("pairs", "")]
+            out.append(["" if v is None else v for v in line])
+    return out
+
+
+def figure(doc: dict, png: Path, pdf: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    n = max(1, len(doc["datasets"]))
+    fig, axes = plt.subplots(1, n, figsize=(5.2 * n, 4.2), squeeze=False)
+    colors = dict(zip(METHOD_ORDER, ("#d62728", "#ff7f0e", "#9467bd", "#2ca02c", "#1f77b4", "#7f7f7f")))
+    for ax, ds in zip(axes[0], doc["datasets"]):
+        for m in ds["methods"]:
+            pts = [(row["N"], row["methods"][m]) for row in ds["rows"] if m in row["methods"]]
+            x = [c["t_cov"]["mean"] for _, c in pts]
+            y = [c["contact_rate"]["mean"] for _, c in pts]
+            xe = [0.0 if not math.isfinite(c["t_cov"]["se"]) else c["t_cov"]["se"] for _, c in pts]
+            ye = [0.0 if not math.isfinite(c["contact_rate"]["se"]) else c["contact_rate"]["se"] for _, c in pts]
+            ax.errorbar(x, y, xerr=xe, yerr=ye, marker="o", ms=4, lw=1.5, capsize=2, label=LABELS.get(m, m),
+                        color=colors.get(m))
+            if m == OURS or len(ds["methods"]) == 1:
+                for (nn, _), xi, yi in zip(pts, x, y):
+                    ax.annotate(f"N={nn}", (xi, yi), textcoords="offset points", xytext=(4, 4), fontsize=7)
+        ax.set_yscale("symlog", linthresh=1e-2)
+        ax.set_xlabel("coverage time $T_{cov}$ (ticks)")
+        ax.set_ylabel("contact rate (per robot per 100 ticks)")
+        ax.set_title(f"{ds['dataset']} ({len(ds['maps'])} maps, {len(ds['seeds'])} seeds)", fontsize=10)
+        ax.grid(alpha=0.3, which="both")
+        ax.legend(fontsize=8)
+    fig.tight_layout()
+    for target in (png, pdf):
+        with atomic_path(target) as tmp:
+            fig.savefig(tmp, dpi=150)
+    plt.close(fig)
+
+
+def write_report(rows: list[dict], out_dir: Path) -> dict[str, Path]:
+    doc = build(rows)
+    doc["notes"] = _notes()
+    paths = {name: out_dir / name for name in OUTPUTS}
+    for name, text in (("table1.md", markdown(doc)), ("table1.tex", latex(doc))):
+        with atomic_path(paths[name]) as tmp:
+            tmp.write_text(text, encoding="utf-8")
+    with atomic_path(paths["table1.csv"]) as tmp:
+        with open(tmp, "w", newline="", encoding="utf-8") as fh:
+            csv.writer(fh).writerows(csv_rows(doc))
+    write_json(paths["results.json"], _json_safe(doc))
+    figure(doc, paths["fig1.png"], paths["fig1.pdf"])
+    return paths
+
+
+def _json_safe(x):
+    """NaN and infinity become null, so the JSON parses in strict readers too."""
+    if isinstance(x, float) and not math.isfinite(x):
+        return None
+    if isinstance(x, dict):
+        return {k: _json_safe(v) for k, v in x.items()}
+    if isinstance(x, (list, tuple)):
+        return [_json_safe(v) for v in x]
+    return x

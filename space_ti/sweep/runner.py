@@ -1,0 +1,174 @@
+"""The sweep driver: skip what the database already holds, farm the rest out to worker processes (local
+'spawn' pool or Dask), and store every finished run the moment it comes back."""
+
+from __future__ import annotations
+
+import multiprocessing
+import os
+import signal
+import sys
+import time
+from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+from concurrent.futures.process import BrokenProcessPool
+from dataclasses import dataclass
+
+from space_ti.errors import SpaceError
+from space_ti.sweep.db import Store, result_row
+from space_ti.sweep.preset import Task
+from space_ti.sweep.worker import init_worker, run_task
+
+
+@dataclass
+class SweepStats:
+    planned: int = 0
+    skipped: int = 0
+    done: int = 0
+    failed: int = 0
+    robot_ticks: int = 0
+    seconds: float = 0.0
+
+    @property
+    def runs_per_minute(self) -> float:
+        return 60.0 * (self.done + self.failed) / self.seconds if self.seconds > 0 else 0.0
+
+    @property
+    def robot_ticks_per_second(self) -> float:
+        return self.robot_ticks / self.seconds if self.seconds > 0 else 0.0
+
+
+def pending(tasks: list[Task], store: Store, retry_failed: bool) -> tuple[list[Task], int]:
+    """Tasks trimmed to the runs still to do, and how many runs were skipped as already stored."""
+    statuses = store.statuses()
+    todo, skipped = [], 0
+    for task in tasks:
+        keep = [r for r in task.runs if statuses.get(r.key) is None or (retry_failed and statuses[r.key] == "failed")]
+        skipped += len(task.runs) - len(keep)
+        if keep:
+            todo.append(Task(**{**task.__dict__, "runs": keep}))
+    return todo, skipped
+
+
+def _raise_on_sigterm(signum, frame):
+    raise KeyboardInterrupt
+
+
+class _Progress:
+    def __init__(self, total: int, quiet: bool):
+        from tqdm import tqdm
+
+        self.bar = tqdm(total=total, unit="run", desc="sweep", disable=quiet or total == 0, mininterval=0.5,
+                        dynamic_ncols=True, file=sys.stderr)
+
+    def update(self, stats: SweepStats, n: int) -> None:
+        self.bar.set_postfix(failed=stats.failed, refresh=False)
+        self.bar.update(n)
+
+    def close(self) -> None:
+        self.bar.close()
+
+
+def _store_result(store: Store, task: Task, sweep: str, out: dict, stats: SweepStats) -> None:
+    doc = task.to_dict()
+    for result in out["results"]:
+        store.put(result_row(doc, sweep, result, out["versions"]))
+        if result["status"] == "ok":
+            stats.done += 1
+            stats.robot_ticks += result["robot_ticks"]
+        else:
+            stats.failed += 1
+
+
+def _local(todo: list[Task], workers: int, consume) -> None:
+    ctx = multiprocessing.get_context("spawn")  # Taichi hangs in a child forked after ti.init
+    pool = ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=init_worker)
+    clean = False
+    try:
+        queue = list(todo)
+        running = {}
+        # Keep only `workers` tasks in flight, so an interrupt leaves nothing half-submitted behind.
+        while queue or running:
+            while queue and len(running) < workers:
+                task = queue.pop(0)
+                running[pool.submit(run_task, task.to_dict())] = task
+            finished, _ = wait(running, return_when=FIRST_COMPLETED)
+            for fut in finished:
+                task = running.pop(fut)
+                try:
+                    out = fut.result()
+                except BrokenProcessPool:
+                    raise SpaceError("a worker process died (out of memory?); finished runs are stored, "
+                                     "rerun the same command to resume") from None
+                consume(task, out)
+        clean = True
+    finally:
+        if not clean:
+            # An interrupted sweep must not wait for the tasks in flight: their results would be dropped
+            # anyway. ProcessPoolExecutor has no public terminate (before Python 3.14).
+            for proc in list(getattr(pool, "_processes", {}).values()):
+                proc.terminate()
+        pool.shutdown(wait=True, cancel_futures=True)
+
+
+def _dask(todo: list[Task], workers: int, scheduler: str | None, consume) -> None:
+    try:
+        from dask.distributed import Client, LocalCluster, as_completed
+    except ImportError:
+        raise SpaceError("--executor dask needs Dask: pip install 'space-ti[cluster]'") from None
+    cluster = None
+    if scheduler:
+        try:
+            client = Client(scheduler, timeout="20s")
+        except OSError as exc:
+            raise SpaceError(f"--scheduler {scheduler}: cannot connect ({exc})") from None
+    else:
+        cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None)
+        client = Client(cluster)
+    try:
+        # One thread per Dask worker process is what keeps Taichi's single-threaded init safe; each task
+        # initialises Taichi with one CPU thread itself (run_task).
+        futures = {client.submit(run_task, t.to_dict(), pure=False): t for t in todo}
+        for fut in as_completed(futures):
+            consume(futures[fut], fut.result())
+    finally:
+        client.close()
+        if cluster is not None:
+            cluster.close()
+
+
+EXECUTORS = ("local", "dask")
+
+
+def run_sweep(tasks: list[Task], db_path, *, sweep: str, workers: int, executor: str = "local",
+              scheduler: str | None = None, retry_failed: bool = False, quiet: bool = False) -> SweepStats:
+    if executor not in EXECUTORS:
+        raise SpaceError(f"unknown executor {executor!r} (choose from {', '.join(EXECUTORS)})")
+    store = Store(db_path)
+    stats = SweepStats()
+    previous = signal.signal(signal.SIGTERM, _raise_on_sigterm)
+    try:
+        todo, stats.skipped = pending(tasks, store, retry_failed)
+        stats.planned = sum(len(t.runs) for t in todo)
+        progress = _Progress(stats.planned, quiet)
+        start = time.perf_counter()
+
+        def consume(task: Task, out: dict) -> None:
+            _store_result(store, task, sweep, out, stats)
+            stats.seconds = time.perf_counter() - start
+            progress.update(stats, len(out["results"]))
+
+        try:
+            if todo and executor == "dask":
+                _dask(todo, workers, scheduler, consume)
+            elif todo:
+                _local(todo, workers, consume)
+        finally:
+            progress.close()
+            stats.seconds = time.perf_counter() - start
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+        store.close()
+    return stats
+
+
+def default_workers() -> int:
+    return len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)

@@ -1,0 +1,78 @@
+"""What a worker process does with one task: build the map, run the batched simulation, return metrics.
+
+Workers never touch the database; they return plain dicts (picklable, for both multiprocessing and
+Dask) and the driver stores them. Any exception becomes a 'failed' result for every seed of the task, so
+the sweep goes on.
+"""
+
+from __future__ import annotations
+
+import platform
+import signal
+import time
+import traceback
+
+ERROR_CHARS = 4000
+
+
+def init_worker() -> None:
+    """Process-pool initializer: one Taichi CPU thread per worker (the pool supplies the parallelism), and
+    Ctrl-C left to the driver, which stops the pool itself."""
+    from space_ti import runtime
+
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    runtime.init(1)
+
+
+def versions() -> dict:
+    import numpy as np
+
+    from space_ti import __version__
+
+    out = {"space_ti": __version__, "python": platform.python_version(), "numpy": np.__version__}
+    try:
+        import taichi as ti
+
+        out["taichi"] = ".".join(map(str, ti.__version__))
+    except ImportError:  # pragma: no cover - taichi is a hard dependency
+        pass
+    return out
+
+
+def run_task(task: dict) -> dict:
+    from space_ti import runtime
+
+    runtime.init(1)
+    t0 = time.perf_counter()
+    try:
+        from space_ti.config import SimConfig
+        from space_ti.scenes import Scene, make_plan
+        from space_ti.simulation import Simulation
+
+        config = SimConfig.from_dict(task["config"], "task")
+        proc = int(task["map_spec"].split(":", 1)[1]) if task["map_path"] is None else None
+        plan = make_plan(task["map_path"], proc, map_scale=task["map_scale"], cell=config.cell_size,
+                         door_width=config.door_width)
+        if plan.content_hash != task["map_hash"]:
+            raise RuntimeError(f"map {task['map_spec']} changed since the sweep started")
+        seeds = [seed for _, seed in task["runs"]]
+        sim = Simulation(Scene(plan, task["method"], task["robots"]), config, seeds=seeds, threads=1)
+        t1 = time.perf_counter()
+        try:
+            sim.run()
+            metrics = sim.all_metrics()
+        finally:
+            sim.close()
+        t2 = time.perf_counter()
+    except Exception as exc:
+        # The exception's own line first (what the sweep summary shows), then where it came from.
+        text = f"{type(exc).__name__}: {exc}".strip()
+        error = f"{text}\n{traceback.format_exc(limit=-3)}"[:ERROR_CHARS]
+        results = [{"key": key, "seed": seed, "status": "failed", "error": error}
+                   for key, seed in task["runs"]]
+        return {"results": results, "versions": versions(), "wall_seconds": time.perf_counter() - t0}
+    results = []
+    for (key, seed), m in zip(task["runs"], metrics):
+        results.append({"key": key, "seed": seed, "status": "ok", "metrics": m, "setup_seconds": t1 - t0,
+                        "run_seconds": t2 - t1, "robot_ticks": int(m["ticks"]) * task["robots"]})
+    return {"results": results, "versions": versions(), "wall_seconds": t2 - t0}
