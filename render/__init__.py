@@ -1,5 +1,7 @@
-"""Offscreen renderers (numpy + OpenCV)."""
+"""Offscreen renderers (numpy + OpenCV): one image composer shared by snapshots, figures, video and the
+live window."""
 
-from space_ti.render.snapshot import save_snapshot
+from space_ti.render.frame import Picture, compose, render
+from space_ti.render.snapshot import save_snapshot, write_image
 
-__all__ = ["save_snapshot"]
+__all__ = ["Picture", "compose", "render", "save_snapshot", "write_image"]

@@ -12,7 +12,7 @@ import sys
 
 from space_ti.errors import SpaceError
 
-COMMANDS = ["run", "maps", "methods", "params"]
+COMMANDS = ["run", "maps", "methods", "params", "figure", "video", "live"]
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -1,0 +1,155 @@
+"""`space-ti figure`: trajectory grids, from explicit arguments or a preset in scenes/ (fig3, fig4).
+
+A preset is a TOML file in the scenes folder with a [figure] table (and optionally a [sim] table); its map
+path is relative to the map data folder. A preset's method list may name methods this build does not
+have yet: those rows are left out with a note. A method the user names is checked strictly.
+"""
+
+from __future__ import annotations
+
+import os
+import sys
+import time
+from pathlib import Path
+
+from space_ti.commands.common import add_config_args, add_map_args, config_from, plan_from, positive_int
+from space_ti.errors import SpaceError
+
+DEFAULT_MAPS = Path(__file__).resolve().parents[3] / "shared" / "maps"
+FIGURE_KEYS = {"kind", "map", "map_scale", "robots", "methods", "ticks", "seed", "panel_width", "width_in"}
+
+
+def presets() -> dict[str, Path]:
+    import importlib.util
+
+    from space_ti.config import read_toml
+
+    # Found without importing space_ti.scenes, which pulls in Taichi: `--help` stays fast.
+    scenes_dir = Path(next(iter(importlib.util.find_spec("space_ti.scenes").submodule_search_locations)))
+    out = {}
+    for path in sorted(scenes_dir.glob("*.toml")):
+        try:
+            if "figure" in read_toml(path):
+                out[path.stem] = path
+        except SpaceError:
+            continue  # a broken scene file is reported by whoever uses it, not by every --help
+    return out
+
+
+def _ints(text: str, flag: str) -> list[int]:
+    try:
+        return [int(s) for s in text.split(",") if s.strip()]
+    except ValueError:
+        raise SpaceError(f"{flag} {text!r}: expected comma-separated whole numbers") from None
+
+
+def _names(text: str) -> list[str]:
+    names = [s.strip() for s in text.split(",") if s.strip()]
+    if not names:
+        raise SpaceError(f"--methods {text!r}: expected comma-separated method names")
+    return names
+
+
+def _common(q, preset: bool) -> None:
+    q.add_argument("--robots", type=positive_int, default=None if preset else 256, help="swarm size N (default 256)")
+    q.add_argument("--methods", metavar="A,B,..", default=None if preset else "frontier,mmpf,alloc,lane,space",
+                   help="rows, top to bottom")
+    q.add_argument("--ticks", metavar="T1,T2,..", default=None if preset else "1000,2000,3000,4000,5000",
+                   help="columns: the instants, in ticks")
+    q.add_argument("--seed", type=int, default=None if preset else 1, help="random seed (default 1)")
+    q.add_argument("--panel-width", type=positive_int, default=None if preset else 640, metavar="PX",
+                   help="pixels per panel across (default 640)")
+    q.add_argument("--width-in", type=float, default=None if preset else 7.0, metavar="IN",
+                   help="printed figure width in inches; fonts are sized for it (default 7)")
+    add_config_args(q)
+    q.add_argument("-o", "--out", required=True, metavar="fig.png", help=".png, .pdf or .svg")
+    q.set_defaults(func=main, preset=None)
+
+
+def register(sub) -> None:
+    p = sub.add_parser("figure", help="trajectory-grid figures (the paper's Figs. 3 and 4)")
+    fsub = p.add_subparsers(dest="figure_command", metavar="FIGURE", required=True)
+    q = fsub.add_parser("trajectories", help="rows of methods, columns of instants, on one map")
+    add_map_args(q)
+    _common(q, preset=False)
+    for name, path in presets().items():
+        q = fsub.add_parser(name, help=f"the preset {path.name}")
+        q.add_argument("--maps-dir", metavar="DIR", help="map data folder (default $SPACE_TI_MAPS or ../shared/maps)")
+        _common(q, preset=True)
+        q.set_defaults(preset=path)
+
+
+def maps_dir(arg: str | None) -> Path:
+    d = Path(arg or os.environ.get("SPACE_TI_MAPS") or DEFAULT_MAPS)
+    if not d.is_dir():
+        raise SpaceError(f"map data folder {d} not found (give --maps-dir or set SPACE_TI_MAPS)")
+    return d
+
+
+def resolve_preset(args):
+    """The preset's settings, overridden by any the user gave; returns (settings, sim table)."""
+    from space_ti.config import read_toml
+
+    raw = read_toml(args.preset)
+    fig = dict(raw["figure"])
+    unknown = sorted(set(fig) - FIGURE_KEYS)
+    if unknown:
+        raise SpaceError(f"{args.preset}: unknown [figure] key {unknown[0]!r}")
+    if fig.get("kind", "trajectories") != "trajectories":
+        raise SpaceError(f"{args.preset}: unknown figure kind {fig['kind']!r}")
+    for key in ("map", "robots", "methods", "ticks", "seed"):
+        if key not in fig:
+            raise SpaceError(f"{args.preset}: [figure] needs {key!r}")
+    return fig, dict(raw.get("sim", {}))
+
+
+def main(args) -> int:
+    from space_ti.config import SimConfig, load_config, parse_assignments
+    from space_ti.io import check_writable
+    from space_ti.methods import REGISTRY
+    from space_ti.render.trajectories import check_ticks, trajectory_figure
+    from space_ti.scenes import make_plan
+
+    check_writable(args.out)
+    if Path(args.out).suffix.lower() not in (".png", ".pdf", ".svg"):
+        raise SpaceError(f"{args.out}: figures are written as .png, .pdf or .svg")
+    if args.preset is None:
+        config = config_from(args)
+        plan = plan_from(args, config)
+        methods = _names(args.methods)
+        ticks, robots, seed = _ints(args.ticks, "--ticks"), args.robots, args.seed
+        panel_width, width_in = args.panel_width, args.width_in
+    else:
+        fig, sim_table = resolve_preset(args)
+        base = SimConfig.from_dict(sim_table, str(args.preset))
+        config = load_config(args.config, parse_assignments(args.set)) if args.config else base.replace(
+            **parse_assignments(args.set))
+        if args.methods is not None:
+            methods = _names(args.methods)
+        else:
+            methods = [m for m in fig["methods"] if m in REGISTRY]
+            missing = [m for m in fig["methods"] if m not in REGISTRY]
+            if missing:
+                print(f"space-ti: note: leaving out {', '.join(missing)} (not in this build's methods)",
+                      file=sys.stderr)
+            if not methods:
+                raise SpaceError(f"{args.preset}: none of its methods exist in this build")
+        ticks = _ints(args.ticks, "--ticks") if args.ticks is not None else [int(t) for t in fig["ticks"]]
+        robots = args.robots if args.robots is not None else int(fig["robots"])
+        seed = args.seed if args.seed is not None else int(fig["seed"])
+        panel_width = args.panel_width if args.panel_width is not None else int(fig.get("panel_width", 640))
+        width_in = args.width_in if args.width_in is not None else float(fig.get("width_in", 7.0))
+        path = maps_dir(args.maps_dir) / fig["map"]
+        if not path.is_file():
+            raise SpaceError(f"{path}: map of preset {args.preset.stem} not found")
+        plan = make_plan(path, map_scale=float(fig.get("map_scale", 1.0)), cell=config.cell_size,
+                         door_width=config.door_width)
+    check_ticks(ticks)
+    if not width_in > 0:
+        raise SpaceError(f"--width-in: must be positive, got {width_in}")
+    t0 = time.perf_counter()
+    lay = trajectory_figure(plan, methods, robots, ticks, seed, config, args.out, panel_width=panel_width,
+                            width_in=width_in, threads=args.threads)
+    print(f"wrote {args.out}: {len(methods)} x {len(ticks)} panels, {lay.width_px} x {lay.height_px} px "
+          f"({width_in:g} in at {lay.dpi:.0f} dpi), {time.perf_counter() - t0:.1f} s")
+    return 0
