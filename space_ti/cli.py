@@ -15,10 +15,18 @@ from space_ti.errors import SpaceError
 COMMANDS = ["run", "maps", "methods", "params", "figure", "video", "live"]
 
 
+class Parser(argparse.ArgumentParser):
+    """A usage mistake is bad input like any other: one line and status 2, not argparse's usage block.
+    Subcommand parsers inherit this class."""
+
+    def error(self, message: str):
+        self.exit(2, f"space-ti: error: {message} (see `{self.prog} --help`)\n")
+
+
 def build_parser() -> argparse.ArgumentParser:
     from space_ti import __version__
 
-    parser = argparse.ArgumentParser(prog="space-ti", description="Swarm exploration of floorplans with SPACE.")
+    parser = Parser(prog="space-ti", description="Swarm exploration of floorplans with SPACE.")
     parser.add_argument("--version", action="version", version=f"space-ti {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
     for name in COMMANDS:
