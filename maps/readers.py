@@ -343,10 +343,15 @@ def read_ros_yaml(label: str, data: bytes, path: Path, cell: float, scale: float
     size = _image_size(img_bytes)
     if size is not None and size[0] * size[1] > MAX_IMAGE_PIXELS:
         raise SpaceError(f"{ilabel}: image of {size[0]} x {size[1]} pixels is over the limit of {MAX_IMAGE_PIXELS}")
+    # OpenCV logs its own complaint about a broken file to stderr; ours below is the one line the user sees.
+    level = cv2.utils.logging.getLogLevel()
+    cv2.utils.logging.setLogLevel(cv2.utils.logging.LOG_LEVEL_SILENT)
     try:
         img = cv2.imdecode(np.frombuffer(img_bytes, np.uint8), cv2.IMREAD_UNCHANGED) if img_bytes else None
     except cv2.error:
         img = None
+    finally:
+        cv2.utils.logging.setLogLevel(level)
     if img is None or img.size == 0:
         raise SpaceError(f"{ilabel}: cannot decode image (broken or unsupported file)")
     v = img.astype(np.float64)
