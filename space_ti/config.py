@@ -80,6 +80,10 @@ class SimConfig:
             raise SpaceError(f"parameter d_n: {self.d_n} m exceeds rab_range {self.rab_range} m")
         if self.cell_size > 2 * self.robot_radius * 4:
             raise SpaceError(f"parameter cell_size: {self.cell_size} m is too coarse for robot_radius {self.robot_radius} m")
+        # Ticks are 32-bit integers in the kernels, and per-tick curves are sized by them.
+        if self.max_time / self.tick >= 2**31 - 1:
+            raise SpaceError(f"parameter max_time: {self.max_time:g} s is {self.max_time / self.tick:.3g} ticks of "
+                             f"{self.tick} s, more than the kernels' 32-bit tick counter holds")
 
     # Conversions to the kernel units, in one place.
     def ticks(self, seconds: float) -> int:

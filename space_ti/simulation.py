@@ -96,7 +96,7 @@ class Simulation:
                              f"of fields, more than the {MAX_GRID_BYTES / 2**30:.0f} GiB limit")
         self.layout = layout_of(plan, cfg.robot_radius)
         self.start_xy = place_robots(plan.occ, plan.cell, cfg.robot_radius, N, self.layout.start,
-                                     gap=cfg.contact_clearance)
+                                     gap=cfg.contact_clearance, name=plan.name)
         self.method_cls = method_class(scene.method)
 
         # SI -> cells and ticks, here and nowhere else.
