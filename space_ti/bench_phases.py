@@ -1,0 +1,94 @@
+"""The SPACE tick split into one kernel per stage, for the benchmark's per-stage times.
+
+Each kernel runs one stage of `kernels.step.tick` for every environment, and launching them in tick order
+performs exactly the fused tick (the stages only meet through fields), so the timed dynamics are the real
+ones. Each launch carries the launch overhead the fused kernel avoids; the bench measures an empty launch
+and subtracts it.
+"""
+
+import taichi as ti
+
+from space_ti.kernels.control import drive, reactive_command
+from space_ti.kernels.frontier import frontier_bfs
+from space_ti.kernels.metrics import measure
+from space_ti.kernels.neighbours import build_hash
+from space_ti.kernels.pheromone import lazy_deposit
+from space_ti.kernels.physics import resolve_collisions
+from space_ti.kernels.sensing import cell_of, density_cell_of, refresh_visibility
+from space_ti.kernels.state import C_DT, P_GE, P_GR
+
+STAGES = ("sensing", "deposit", "bfs", "fields", "control", "neighbours", "collisions", "metrics")
+
+
+@ti.kernel
+def empty(st: ti.template()):
+    for b in range(st.envs):
+        st.scratch[b, 0] = st.scratch[b, 0]
+
+
+@ti.kernel
+def sensing(st: ti.template()):
+    for b in range(st.envs):
+        for i in range(st.robots):
+            c0 = cell_of(st, st.pos[b, i])
+            if c0 != st.vis_cell[b, i]:
+                refresh_visibility(st, b, i, c0)
+
+
+@ti.kernel
+def deposit(st: ti.template()):
+    for b in range(st.envs):
+        t = st.tick[b] + 1
+        ge = st.params[b, P_GE]
+        gr = st.params[b, P_GR]
+        for i in range(st.robots):
+            for k in range(st.vis_n[b, i]):
+                lazy_deposit(st.phi_v, st.phi_t, st.pow_e, b, st.vis_list[b, i, k], t, ge)
+            lazy_deposit(st.rho_v, st.rho_t, st.pow_r, b, density_cell_of(st, st.pos[b, i]), t, gr)
+
+
+@ti.kernel
+def bfs(st: ti.template()):
+    for b in range(st.envs):
+        frontier_bfs(st, b)
+
+
+@ti.kernel
+def fields(st: ti.template(), method: ti.template()):
+    for b in range(st.envs):
+        method.update_fields(st, b, st.tick[b] + 1)
+
+
+@ti.kernel
+def control(st: ti.template(), method: ti.template()):
+    for b in range(st.envs):
+        t = st.tick[b] + 1
+        for i in range(st.robots):
+            st.guide[b, i] = method.guidance(st, b, i, t)
+        for i in range(st.robots):
+            st.cmd[b, i] = reactive_command(st, b, i)
+        for i in range(st.robots):
+            st.prev[b, i] = st.pos[b, i]
+            drive(st, b, i, st.cmd[b, i])
+
+
+@ti.kernel
+def neighbours(st: ti.template()):
+    for b in range(st.envs):
+        build_hash(st, b)
+
+
+@ti.kernel
+def collisions(st: ti.template()):
+    for b in range(st.envs):
+        resolve_collisions(st, b)
+
+
+@ti.kernel
+def metrics(st: ti.template()):
+    for b in range(st.envs):
+        t = st.tick[b] + 1
+        for i in range(st.robots):
+            st.vel[b, i] = (st.pos[b, i] - st.prev[b, i]) / st.consts[C_DT]
+        measure(st, b, t)
+        st.tick[b] = t

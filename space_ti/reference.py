@@ -1,0 +1,408 @@
+"""A plain NumPy implementation of the SPACE tick: the oracle the kernels are tested against, and the
+baseline of the benchmark's speed ratio.
+
+Written for clarity, one environment at a time: evaporation is eager (phi <- gamma (phi + d), eqs. 1-2),
+line of sight walks the same visibility tree (`kernels.state.sensing_disk`) ring by ring for all robots at
+once, and D_f is a level-by-level BFS. Each phase function mirrors one stage of `kernels.step.tick` on the
+same input: integer results agree exactly, float results to float32 rounding. Over many ticks the two runs
+drift apart (different summation order), which is why the tests compare phases, not whole runs.
+Collisions are the one sequential phase: Gauss-Seidel in the kernel's visiting order, in plain Python.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+UNKNOWN, FREE, OBSTACLE = 0, 1, 2
+FAR = 1 << 30
+PROX_RAYS = 24
+COLLISION_SWEEPS = 12
+f32 = np.float32
+
+
+@dataclass
+class RefState:
+    """One environment: the map (flat, row-major, y up), the shared grid and fields, and the robots."""
+
+    occ: np.ndarray      # (H*W,) uint8, 1 = wall
+    cspace: np.ndarray   # (H*W,) uint8, 1 = a robot centre fits
+    reach: np.ndarray    # (H*W,) uint8, 1 = reachable free cell (counts for coverage)
+    height: int
+    width: int
+    density_free: np.ndarray  # (Hd*Wd,) uint8, 1 = a density cell holding reachable free space
+    density_height: int
+    density_width: int
+    density_cell: float
+    disk: np.ndarray     # sensing_disk rows (dy, dx, pdy, pdx, parent)
+    cell: float
+    radius: float
+    dt: float
+    wheel_base: float
+    prox: float
+    clearance: float
+    tol: float
+    bucket: float
+    bucket_cols: int
+    field_period: int
+    params: dict         # v, d_n, w_n, w_o, w_f, w_e, w_rho, gamma_e, gamma_rho, w_t (effective weights)
+    known: np.ndarray    # (H*W,) int8
+    phi: np.ndarray      # (H*W,) float32, explore pheromone at the current tick
+    rho: np.ndarray      # (Hd*Wd,) float32, density at the current tick, on the coarser density grid
+    dist: np.ndarray     # (H*W,) int32, D_f as last computed
+    covered: int
+    tick: int
+    pos: np.ndarray      # (N, 2) float32
+    theta: np.ndarray    # (N,) float32
+    vel: np.ndarray      # (N, 2) float32
+    guide: np.ndarray    # (N, 2) float32
+    cmd: np.ndarray      # (N, 2) float32 (linear speed, angular rate)
+
+    @property
+    def robots(self) -> int:
+        return self.pos.shape[0]
+
+
+def from_simulation(sim, env: int = 0) -> RefState:
+    """A copy of one environment of a `Simulation`, with its lazy fields brought up to the current tick."""
+    from space_ti.kernels import state as S
+
+    st = sim.state
+    c = st.consts.to_numpy()
+    p = st.params.to_numpy()[env]
+    names = dict(v=S.P_V, d_n=S.P_DN, w_n=S.P_WN, w_o=S.P_WO, w_f=S.P_WF, w_e=S.P_WE, w_rho=S.P_WRHO,
+                 gamma_e=S.P_GE, gamma_rho=S.P_GR, w_t=S.P_WT)
+    return RefState(
+        occ=st.occ.to_numpy(), cspace=st.cspace.to_numpy(), reach=st.reach.to_numpy(),
+        height=st.height, width=st.width, disk=st.disk.to_numpy(),
+        density_free=st.density_free.to_numpy(), density_height=st.density_height,
+        density_width=st.density_width, density_cell=float(c[S.C_DENSITY_CELL]),
+        cell=float(c[S.C_CELL]), radius=float(c[S.C_RADIUS]), dt=float(c[S.C_DT]),
+        wheel_base=float(c[S.C_WHEEL_BASE]), prox=float(c[S.C_PROX]), clearance=float(c[S.C_CONTACT]),
+        tol=float(c[S.C_TOL]), bucket=float(c[S.C_BUCKET]), bucket_cols=st.bucket_cols,
+        field_period=int(c[S.C_FIELD_PERIOD]),
+        params={k: float(p[col]) for k, col in names.items()},
+        known=st.known.to_numpy()[env].copy(),
+        phi=lazy_now(st.phi_v, st.phi_t, st.pow_e, p[S.P_GE], sim.tick_of(env), env),
+        rho=lazy_now(st.rho_v, st.rho_t, st.pow_r, p[S.P_GR], sim.tick_of(env), env),
+        dist=st.dist.to_numpy()[env].copy(), covered=int(st.covered.to_numpy()[env]),
+        tick=sim.tick_of(env),
+        pos=st.pos.to_numpy()[env].copy(), theta=st.theta.to_numpy()[env].copy(),
+        vel=st.vel.to_numpy()[env].copy(), guide=st.guide.to_numpy()[env].copy(),
+        cmd=st.cmd.to_numpy()[env].copy())
+
+
+def lazy_now(val, stamp, table, gamma, t: int, env: int) -> np.ndarray:
+    """A lazily evaporated field's values at tick t, rounded as the kernel rounds them (one float32
+    product with the same gamma^k table), so a copied state reads exactly what the kernels read."""
+    age = t - stamp.to_numpy()[env].astype(np.int64)
+    tab = table.to_numpy()[env]
+    k = np.minimum(age, len(tab) - 1)
+    decay = np.where(age < len(tab), tab[k], np.power(f32(gamma), age.astype(f32)))
+    return (val.to_numpy()[env] * decay).astype(f32)
+
+
+# ---------------------------------------------------------------------------------------------- sensing
+def cell_of(s: RefState, pos: np.ndarray) -> np.ndarray:
+    """Flat cell index of each position (rows of pos), clamped to the map."""
+    inv = f32(1.0) / f32(s.cell)
+    cx = np.clip(np.floor(pos[..., 0] * inv).astype(np.int64), 0, s.width - 1)
+    cy = np.clip(np.floor(pos[..., 1] * inv).astype(np.int64), 0, s.height - 1)
+    return cy * s.width + cx
+
+
+def density_cell_of(s: RefState, pos: np.ndarray) -> np.ndarray:
+    inv = f32(1.0) / f32(s.density_cell)
+    cx = np.clip(np.floor(pos[..., 0] * inv).astype(np.int64), 0, s.density_width - 1)
+    cy = np.clip(np.floor(pos[..., 1] * inv).astype(np.int64), 0, s.density_height - 1)
+    return cy * s.density_width + cx
+
+
+def visibility(occ: np.ndarray, width: int, disk: np.ndarray, centres: np.ndarray):
+    """Line of sight from each centre cell over the disk: (cells, seen) arrays of shape (M, K).
+
+    A disk cell is seen when its parent is seen and free, and a diagonal step is not squeezed between two
+    walls. Parents lie on the previous ring (max(|dy|, |dx|) one less), so rings are processed in order.
+    """
+    dy, dx, pdy, pdx, parent = (disk[:, k].astype(np.int64) for k in range(5))
+    cy, cx = (centres // width)[:, None], (centres % width)[:, None]
+    cells = (cy + dy) * width + cx + dx
+    seen = np.zeros(cells.shape, bool)
+    ring = np.maximum(np.abs(dy), np.abs(dx))
+    seen[:, ring == 0] = True
+    for r in range(1, int(ring.max()) + 1):
+        k = np.nonzero(ring == r)[0]
+        p = parent[k]
+        ok = seen[:, p] & (occ[cells[:, p]] == 0)
+        diag = (dy[k] != pdy[k]) & (dx[k] != pdx[k])
+        side_a = occ[(cy + pdy[k]) * width + cx + dx[k]] == 1
+        side_b = occ[(cy + dy[k]) * width + cx + pdx[k]] == 1
+        seen[:, k] = ok & ~(diag & side_a & side_b)
+    return cells, seen
+
+
+def sense(s: RefState) -> list[np.ndarray]:
+    """Layer 1a, reveal: update `known` and `covered`; returns each robot's visible free cells."""
+    c0 = cell_of(s, s.pos)
+    cells, seen = visibility(s.occ, s.width, s.disk, c0)
+    revealed = np.unique(cells[seen])
+    new = revealed[s.known[revealed] == UNKNOWN]
+    s.known[new] = np.where(s.occ[new] == 1, OBSTACLE, FREE).astype(np.int8)
+    s.covered += int(s.reach[new].sum())
+    free = seen & (s.occ[cells] == 0)
+    return [cells[i][free[i]] for i in range(len(c0))]
+
+
+def deposit_and_evaporate(s: RefState, visible: list[np.ndarray]) -> None:
+    """Eqs. 1-2, eager: a unit per sensed free cell (phi) and per robot in its density cell (rho), then
+    one decay."""
+    hw = s.height * s.width
+    d_phi = np.bincount(np.concatenate(visible), minlength=hw) if visible else np.zeros(hw)
+    d_rho = np.bincount(density_cell_of(s, s.pos), minlength=s.density_height * s.density_width)
+    s.phi = (f32(s.params["gamma_e"]) * (s.phi + d_phi.astype(f32))).astype(f32)
+    s.rho = (f32(s.params["gamma_rho"]) * (s.rho + d_rho.astype(f32))).astype(f32)
+
+
+# ---------------------------------------------------------------------------------------------- fields
+def frontier_distance(known: np.ndarray, cspace: np.ndarray, width: int) -> np.ndarray:
+    """D_f: BFS distance over known-free c-space cells from every frontier cell (one with an unknown
+    4-neighbour); FAR elsewhere. Level by level: each wave is the unvisited neighbours of the last."""
+    walkable = (known == FREE) & (cspace == 1)
+    steps = np.array([-1, 1, -width, width])
+    idx = np.nonzero(walkable)[0]
+    frontier = idx[(known[idx[:, None] + steps] == UNKNOWN).any(axis=1)]
+    dist = np.full(known.shape, FAR, np.int32)
+    dist[frontier] = 0
+    wave, d = frontier, 0
+    while wave.size:
+        d += 1
+        nb = np.unique((wave[:, None] + steps).reshape(-1))
+        nb = nb[walkable[nb] & (dist[nb] == FAR)]
+        dist[nb] = d
+        wave = nb
+    return dist
+
+
+# ---------------------------------------------------------------------------------------------- control
+def unit(v: np.ndarray) -> np.ndarray:
+    n = np.linalg.norm(v, axis=-1, keepdims=True)
+    return np.where(n > 1e-12, v / np.where(n > 0, n, 1), 0).astype(f32)
+
+
+def distance_gradient(s: RefState, c: np.ndarray) -> np.ndarray:
+    W = s.width
+    e, w, n, so = (s.dist[c + k].astype(np.int64) for k in (1, -1, W, -W))
+    d0 = s.dist[c].astype(np.int64)
+    rim = np.minimum(np.minimum(e, w), np.minimum(n, so))
+    d0 = np.where(d0 >= FAR, np.where(rim < FAR, rim + 1, rim), d0)
+    flat = [np.where(x < FAR, x, d0).astype(f32) for x in (e, w, n, so)]
+    g = np.stack([flat[0] - flat[1], flat[2] - flat[3]], axis=-1) * f32(0.5)
+    return np.where((d0 < FAR)[:, None], g, 0).astype(f32)
+
+
+def explore_gradient(s: RefState, c: np.ndarray) -> np.ndarray:
+    """Four-neighbour difference of phi_e; neighbours not known free read the centre (flat)."""
+    W = s.width
+    v0 = s.phi[c]
+    e, w, n, so = (np.where(s.known[c + k] == FREE, s.phi[c + k], v0) for k in (1, -1, W, -W))
+    return (np.stack([e - w, n - so], axis=-1) * f32(0.5)).astype(f32)
+
+
+def density_gradient(s: RefState, pos: np.ndarray) -> np.ndarray:
+    """Four-neighbour difference of rho on the density grid; off-map or space-free cells are flat."""
+    Wd, Hd = s.density_width, s.density_height
+    c = density_cell_of(s, pos)
+    cy, cx = c // Wd, c % Wd
+    v0 = s.rho[c]
+    nb = []
+    for ox, oy in ((1, 0), (-1, 0), (0, 1), (0, -1)):
+        nx, ny = cx + ox, cy + oy
+        inside = (nx >= 0) & (nx < Wd) & (ny >= 0) & (ny < Hd)
+        n = np.where(inside, ny * Wd + nx, 0)
+        nb.append(np.where(inside & (s.density_free[n] == 1), s.rho[n], v0))
+    return (np.stack([nb[0] - nb[1], nb[2] - nb[3]], axis=-1) * f32(0.5)).astype(f32)
+
+
+def guidance(s: RefState) -> np.ndarray:
+    """Eq. 3 at each robot's own cell, with the method's effective weights."""
+    p = s.params
+    c = cell_of(s, s.pos)
+    g = f32(p["w_f"]) * unit(-distance_gradient(s, c))
+    if p["w_e"] > 0:
+        g = g + f32(p["w_e"]) * unit(-explore_gradient(s, c))
+    if p["w_rho"] > 0:
+        g = g + f32(p["w_rho"]) * unit(-density_gradient(s, s.pos))
+    return g.astype(f32)
+
+
+def proximity(s: RefState) -> np.ndarray:
+    """r_i from PROX_RAYS rays in the robot frame: away from the nearest hits, magnitude the strongest."""
+    a = 2 * np.pi * np.arange(PROX_RAYS) / PROX_RAYS
+    ax, ay = np.cos(a).astype(f32), np.sin(a).astype(f32)
+    ct, sn = np.cos(s.theta)[:, None], np.sin(s.theta)[:, None]
+    d = np.stack([ct * ax - sn * ay, sn * ax + ct * ay], axis=-1)            # (N, R, 2) world frame
+    step = f32(0.5) * f32(s.cell)
+    gaps = np.minimum((np.arange(math.ceil(f32(s.prox) / step)) + 1) * step, f32(s.prox)).astype(f32)
+    pts = s.pos[:, None, None, :] + d[:, :, None, :] * (f32(s.radius) + gaps)[None, None, :, None]
+    hit = s.occ[cell_of(s, pts)] == 1                                          # (N, R, steps)
+    first = np.argmax(hit, axis=-1)
+    reading = np.where(hit.any(axis=-1), f32(1) - gaps[first] / f32(s.prox), f32(0)).astype(f32)
+    acc = np.stack([reading @ ax, reading @ ay], axis=-1)
+    total = reading.sum(axis=-1, keepdims=True)
+    strongest = reading.max(axis=-1, keepdims=True)
+    return np.where(total > 0, -acc / np.where(total > 0, total, 1) * strongest, 0).astype(f32)
+
+
+def reactive(s: RefState) -> np.ndarray:
+    """Eq. 4 and the paper's wheel mapping: (linear speed, angular rate) per robot."""
+    p = s.params
+    ct, sn = np.cos(s.theta), np.sin(s.theta)
+    g = s.guide
+    u = np.stack([ct * g[:, 0] + sn * g[:, 1], -sn * g[:, 0] + ct * g[:, 1]], axis=-1)
+    rel = s.pos[None, :, :] - s.pos[:, None, :]                                 # rel[i, j] = p_j - p_i
+    d = np.linalg.norm(rel, axis=-1)
+    near = (d < p["d_n"]) & (d > 1e-9)
+    a = np.where(near, 1 - d / f32(p["d_n"]), 0)
+    bw = rel / np.where(near, d, 1)[..., None]
+    br = np.stack([ct[:, None] * bw[..., 0] + sn[:, None] * bw[..., 1],
+                   -sn[:, None] * bw[..., 0] + ct[:, None] * bw[..., 1]], axis=-1)
+    push = -(a[..., None] * br).sum(axis=1)
+    side = np.zeros_like(push)
+    if p["w_t"] > 0:
+        closing = ((s.vel[None, :, :] - s.vel[:, None, :]) * bw).sum(axis=-1) < 0
+        ahead = near & (br[..., 0] > 0) & closing
+        side = (np.where(ahead, a, 0)[..., None] * np.stack([br[..., 1], -br[..., 0]], axis=-1)).sum(axis=1)
+    u = u + f32(p["w_n"]) * push + f32(p["w_t"]) * side + f32(p["w_o"]) * proximity(s)
+    e = np.where(np.linalg.norm(u, axis=-1) > 1e-12, np.arctan2(u[:, 1], u[:, 0]), 0)
+    v = f32(p["v"])
+    forward = v * np.maximum(0, np.cos(e))
+    turn = v * np.tanh(2 * e)
+    left, right = np.clip(forward - turn, -v, v), np.clip(forward + turn, -v, v)
+    return np.stack([0.5 * (left + right), (right - left) / f32(s.wheel_base)], axis=-1).astype(f32)
+
+
+def drive(s: RefState) -> None:
+    """Differential-drive integration over one tick, midpoint heading."""
+    v, w = s.cmd[:, 0], s.cmd[:, 1]
+    dt = f32(s.dt)
+    mid = s.theta + f32(0.5) * w * dt
+    s.pos = (s.pos + (v * dt)[:, None] * np.stack([np.cos(mid), np.sin(mid)], axis=-1)).astype(f32)
+    th = s.theta + w * dt
+    s.theta = np.where(th > np.pi, th - 2 * np.pi, np.where(th < -np.pi, th + 2 * np.pi, th)).astype(f32)
+
+
+# ---------------------------------------------------------------------------------------------- physics
+def buckets(s: RefState, pos: np.ndarray):
+    bx = np.maximum(np.floor(pos[:, 0] / f32(s.bucket)).astype(np.int64), 0)
+    by = np.maximum(np.floor(pos[:, 1] / f32(s.bucket)).astype(np.int64), 0)
+    return bx, by
+
+
+def push_out_of_walls(s: RefState, p: list) -> float:
+    """Move the disk at p (a [x, y] list, updated in place) clear of every wall cell; the deepest overlap."""
+    cell, radius = s.cell, s.radius
+    span = math.ceil(radius / cell)
+    cx, cy = math.floor(p[0] / cell), math.floor(p[1] / cell)
+    deepest = 0.0
+    for oy in range(-span, span + 1):
+        for ox in range(-span, span + 1):
+            x = min(max(cx + ox, 0), s.width - 1)
+            y = min(max(cy + oy, 0), s.height - 1)
+            if s.occ[y * s.width + x] != 1:
+                continue
+            lo = (x * cell, y * cell)
+            q = (min(max(p[0], lo[0]), lo[0] + cell), min(max(p[1], lo[1]), lo[1] + cell))
+            rx, ry = p[0] - q[0], p[1] - q[1]
+            d = math.hypot(rx, ry)
+            if d < radius:
+                deepest = max(deepest, radius - d)
+                if d > 1e-7:
+                    p[0] += rx / d * (radius - d)
+                    p[1] += ry / d * (radius - d)
+                else:
+                    centre = (lo[0] + 0.5 * cell, lo[1] + 0.5 * cell)
+                    away = (p[0] - centre[0], p[1] - centre[1])
+                    if abs(away[0]) >= abs(away[1]):
+                        p[0] = centre[0] + math.copysign(1.0, away[0] + 1e-12) * (0.5 * cell + radius)
+                    else:
+                        p[1] = centre[1] + math.copysign(1.0, away[1] + 1e-12) * (0.5 * cell + radius)
+    return deepest
+
+
+def resolve_collisions(s: RefState) -> None:
+    """Gauss-Seidel projection of robot pairs and walls, visiting pairs in the kernel's order: robots by
+    id, each robot's neighbours bucket row by bucket row, in id order within a bucket (buckets fixed at the
+    start, as the kernel's hash is)."""
+    contact = 2 * s.radius
+    pos = s.pos.astype(np.float64).tolist()
+    bx, by = buckets(s, s.pos)
+    reach = math.ceil(contact / s.bucket)
+    order = np.lexsort((np.arange(s.robots), bx, by))
+    key = list(zip(by[order].tolist(), bx[order].tolist(), order.tolist()))
+    for _ in range(COLLISION_SWEEPS):
+        worst = 0.0
+        for i in range(s.robots):
+            px, py = pos[i]
+            ix = max(math.floor(px / s.bucket), 0)
+            iy = max(math.floor(py / s.bucket), 0)
+            x0, x1 = max(ix - reach, 0), min(ix + reach, s.bucket_cols - 1)
+            y0, y1 = max(iy - reach, 0), iy + reach
+            for ky, kx, j in key:
+                if j > i and y0 <= ky <= y1 and x0 <= kx <= x1:
+                    rx, ry = pos[j][0] - pos[i][0], pos[j][1] - pos[i][1]
+                    d = math.hypot(rx, ry)
+                    if d < contact:
+                        worst = max(worst, contact - d)
+                        nx, ny = (rx / d, ry / d) if d > 1e-9 else (1.0, 0.0)
+                        half = 0.5 * (contact - d)
+                        pos[i][0] -= half * nx
+                        pos[i][1] -= half * ny
+                        pos[j][0] += half * nx
+                        pos[j][1] += half * ny
+            worst = max(worst, push_out_of_walls(s, pos[i]))
+        if worst <= s.tol:
+            break
+    s.pos = np.array(pos, f32).reshape(-1, 2)
+
+
+# ---------------------------------------------------------------------------------------------- metrics
+def measure(s: RefState) -> dict:
+    """This tick's contacts (pairs closer than 2r + clearance), robots near a wall, path and coverage."""
+    contact = 2 * s.radius + s.clearance
+    d = np.linalg.norm(s.pos[None, :, :] - s.pos[:, None, :], axis=-1)
+    pairs = int(np.triu(d < contact, k=1).sum())
+    reach = s.radius + s.clearance
+    span = math.ceil(reach / s.cell)
+    walls = 0
+    for x, y in s.pos.astype(np.float64):
+        cx, cy = math.floor(x / s.cell), math.floor(y / s.cell)
+        hit = False
+        for oy in range(-span, span + 1):
+            for ox in range(-span, span + 1):
+                gx, gy = min(max(cx + ox, 0), s.width - 1), min(max(cy + oy, 0), s.height - 1)
+                if s.occ[gy * s.width + gx] == 1:
+                    qx = min(max(x, gx * s.cell), (gx + 1) * s.cell)
+                    qy = min(max(y, gy * s.cell), (gy + 1) * s.cell)
+                    hit |= math.hypot(x - qx, y - qy) < reach
+        walls += hit
+    path = float(np.linalg.norm(s.vel, axis=-1).sum() * s.dt)
+    return {"contacts": pairs, "wall_contacts": walls, "path": path, "covered": s.covered}
+
+
+# ---------------------------------------------------------------------------------------------- the tick
+def tick(s: RefState) -> dict:
+    """One tick in the kernel's phase order; returns its measurements."""
+    s.tick += 1
+    visible = sense(s)
+    deposit_and_evaporate(s, visible)
+    if s.tick % s.field_period == 0:
+        s.dist = frontier_distance(s.known, s.cspace, s.width)
+    s.guide = guidance(s)
+    s.cmd = reactive(s)
+    prev = s.pos.copy()
+    drive(s)
+    resolve_collisions(s)
+    s.vel = ((s.pos - prev) / f32(s.dt)).astype(f32)
+    return measure(s)
