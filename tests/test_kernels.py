@@ -1,0 +1,344 @@
+"""Each kernel function against an independent oracle on small random cases.
+
+The kernels run through test-local `@ti.kernel` wrappers over a small `SwarmState`, so each is checked on
+its own, on inputs chosen here rather than reached by a simulation.
+"""
+
+import math
+from collections import deque
+
+import numpy as np
+import pytest
+import taichi as ti
+
+from space_ti import runtime
+from space_ti.kernels import state as S
+
+runtime.init()
+
+from space_ti.kernels.control import drive  # noqa: E402
+from space_ti.kernels.frontier import frontier_bfs  # noqa: E402
+from space_ti.kernels.neighbours import build_hash, query_span, slot_of  # noqa: E402
+from space_ti.kernels.pheromone import lazy_deposit, lazy_value  # noqa: E402
+from space_ti.kernels.physics import resolve_collisions  # noqa: E402
+from space_ti.kernels.sensing import refresh_visibility  # noqa: E402
+
+H, W, N = 40, 48, 48
+CELL, RADIUS = 0.1, 0.085
+
+
+def walled(occ):
+    occ[0, :] = occ[-1, :] = occ[:, 0] = occ[:, -1] = 1
+    return occ
+
+
+def make_state(occ, robots=N, disk_radius=12.0, bucket=0.25):
+    cols = int(math.ceil(occ.shape[1] * CELL / bucket)) + 1
+    disk = S.sensing_disk(disk_radius)
+    free = np.ones((2, 2), np.uint8)
+    st = S.SwarmState(1, robots, occ, 1 - occ, 1 - occ, free, disk, 8, cols)
+    consts = np.zeros(S.NUM_CONSTS, np.float32)
+    consts[S.C_RADIUS], consts[S.C_CELL], consts[S.C_DT], consts[S.C_WHEEL_BASE] = RADIUS, CELL, 0.1, 0.14
+    consts[S.C_TOL], consts[S.C_BUCKET], consts[S.C_DENSITY_CELL] = 0.002, bucket, 0.5
+    st.consts.from_numpy(consts)
+    return st
+
+
+@pytest.fixture(scope="module")
+def rng():
+    return np.random.default_rng(20240611)
+
+
+@pytest.fixture(scope="module")
+def grid():
+    """One random map shared by the tests below, so kernels compile once for one state shape."""
+    r = np.random.default_rng(7)
+    occ = walled((r.random((H, W)) < 0.12).astype(np.uint8))
+    occ[10:30, 20] = 1  # a long straight wall, so some cells are plainly hidden
+    return occ, make_state(occ)
+
+
+# ---------------------------------------------------------------------------------------------- BFS
+@ti.kernel
+def run_bfs(st: ti.template()):
+    frontier_bfs(st, 0)
+
+
+def python_bfs(known, cspace):
+    walk = (known == S.FREE) & (cspace == 1)
+    dist = np.full(known.shape, S.FAR, np.int64)
+    queue = deque()
+    for y, x in zip(*np.nonzero(walk)):
+        if any(known[y + dy, x + dx] == S.UNKNOWN for dy, dx in ((0, 1), (0, -1), (1, 0), (-1, 0))):
+            dist[y, x] = 0
+            queue.append((y, x))
+    while queue:
+        y, x = queue.popleft()
+        for dy, dx in ((0, 1), (0, -1), (1, 0), (-1, 0)):
+            if walk[y + dy, x + dx] and dist[y + dy, x + dx] > dist[y, x] + 1:
+                dist[y + dy, x + dx] = dist[y, x] + 1
+                queue.append((y + dy, x + dx))
+    return dist
+
+
+def test_bfs_distances_match_a_plain_bfs(grid, rng):
+    occ, st = grid
+    cspace = 1 - occ
+    for unknown_share in (0.02, 0.2, 0.6):
+        known = np.where(occ == 1, S.OBSTACLE, S.FREE).astype(np.int8)
+        known[rng.random(occ.shape) < unknown_share] = S.UNKNOWN
+        known[[0, -1], :] = known[:, [0, -1]] = S.OBSTACLE
+        st.known.from_numpy(known.reshape(1, -1))
+        run_bfs(st)
+        want = python_bfs(known, cspace)
+        got = st.dist.to_numpy()[0].reshape(occ.shape)
+        np.testing.assert_array_equal(got, want)
+        assert (want[(want > 0) & (want < S.FAR)]).size > 0  # distances beyond the sources were checked
+
+
+# ---------------------------------------------------------------------------------------------- line of sight
+@ti.kernel
+def reveal_from(st: ti.template(), c0: ti.i32):
+    refresh_visibility(st, 0, 0, c0)
+
+
+def supercover_clear(occ, y0, x0, y1, x1, width=0.0, samples=200):
+    """Whether the straight segment between two cell centres, thickened by `width` cells to each side,
+    touches no wall cell other than the target: the cells under finely sampled points of it."""
+    length = math.hypot(y1 - y0, x1 - x0) or 1.0
+    ny, nx = (x1 - x0) / length, -(y1 - y0) / length
+    offsets = np.linspace(-width, width, int(4 * width) + 1) if width else [0.0]
+    for s in np.linspace(0.0, 1.0, samples)[:-1]:
+        for o in offsets:
+            y, x = y0 + 0.5 + s * (y1 - y0) + o * ny, x0 + 0.5 + s * (x1 - x0) + o * nx
+            for ey in (-1e-6, 1e-6):
+                for ex in (-1e-6, 1e-6):
+                    cy, cx = int(math.floor(y + ey)), int(math.floor(x + ex))
+                    if (cy, cx) != (y1, x1) and 0 <= cy < occ.shape[0] and 0 <= cx < occ.shape[1] and occ[cy, cx] == 1:
+                        return False
+    return True
+
+
+def free_component(occ, y, x):
+    seen = np.zeros(occ.shape, bool)
+    seen[y, x] = True
+    queue = deque([(y, x)])
+    while queue:
+        cy, cx = queue.popleft()
+        for dy, dx in ((0, 1), (0, -1), (1, 0), (-1, 0)):
+            ny, nx = cy + dy, cx + dx
+            if not seen[ny, nx] and occ[ny, nx] == 0:
+                seen[ny, nx] = True
+                queue.append((ny, nx))
+    return seen
+
+
+def test_line_of_sight(grid, rng):
+    occ, st = grid
+    radius = 12.0
+    free = np.argwhere(occ[13:27, 13:35] == 0) + (13, 13)
+    for y, x in free[rng.choice(len(free), 6, replace=False)]:
+        st.known.fill(0)
+        st.scratch.fill(0)
+        reveal_from(st, int(y * W + x))
+        seen = st.known.to_numpy()[0].reshape(occ.shape) != S.UNKNOWN
+        yy, xx = np.mgrid[0:H, 0:W]
+        in_disk = (yy - y) ** 2 + (xx - x) ** 2 <= radius * radius
+        assert not (seen & ~in_disk).any()
+        # Nothing behind a wall: a seen free cell is reachable from the robot without crossing a wall,
+        # and a seen wall touches such a cell.
+        comp = free_component(occ, y, x)
+        assert not (seen & (occ == 0) & ~comp).any()
+        grown = comp.copy()
+        for dy in (-1, 0, 1):
+            for dx in (-1, 0, 1):
+                grown |= np.roll(np.roll(comp, dy, 0), dx, 1)
+        assert not (seen & ~grown).any()
+        # Everything with a clear corridor is seen: the tree's digital lines stray more than a cell from
+        # the straight line (2.55 cells at a 20-cell radius), so the corridor is 3 cells wide on each side.
+        for ty, tx in zip(*np.nonzero(in_disk)):
+            if not seen[ty, tx] and supercover_clear(occ, y, x, ty, tx, width=3.0):
+                pytest.fail(f"cell ({ty}, {tx}) has a clear corridor from ({y}, {x}) but was not revealed")
+
+
+@pytest.mark.xfail(strict=True, reason="known: the visibility tree's chains stray up to 2.5 cells from the straight "
+                   "line at r = 12 cells, so about one in ten cells with a clear straight line stays hidden in clutter")
+def test_every_cell_with_a_clear_straight_line_is_seen(grid):
+    occ, st = grid
+    y, x = 20, 14
+    st.known.fill(0)
+    st.scratch.fill(0)
+    reveal_from(st, int(y * W + x))
+    seen = st.known.to_numpy()[0].reshape(occ.shape) != S.UNKNOWN
+    yy, xx = np.mgrid[0:H, 0:W]
+    for ty, tx in zip(*np.nonzero((yy - y) ** 2 + (xx - x) ** 2 <= 144)):
+        assert seen[ty, tx] or not supercover_clear(occ, y, x, ty, tx)
+
+
+# ---------------------------------------------------------------------------------------------- spatial hash
+@ti.kernel
+def count_pairs(st: ti.template(), radius: ti.f32) -> ti.i32:
+    build_hash(st, 0)
+    pairs = 0
+    for _ in range(1):  # serial, like the tick
+        for i in range(st.robots):
+            p = st.pos[0, i]
+            x0, x1, y0, y1 = query_span(st, p, radius)
+            for by in range(y0, y1 + 1):
+                for bx in range(x0, x1 + 1):
+                    bucket = by * st.bucket_cols + bx
+                    s = slot_of(st, bucket)
+                    for q in range(st.hash_start[0, s], st.hash_start[0, s + 1]):
+                        j = st.hash_ids[0, q]
+                        if j > i and st.bucket_of[0, j] == bucket and (st.pos[0, j] - p).norm() < radius:
+                            pairs += 1
+    return pairs
+
+
+def test_neighbour_pairs_from_the_hash_match_brute_force(grid, rng):
+    _, st = grid
+    for spread, radius in ((W * CELL, 0.5), (1.0, 0.2), (0.6, 0.8), (W * CELL, 0.17)):
+        pos = (rng.random((N, 2)) * spread).astype(np.float32)
+        pos[:4] = [[0.0, 0.0], [0.01, 0.0], [spread, spread], [0.0, spread]]  # map edges and corners
+        st.pos.from_numpy(pos[None])
+        d = np.linalg.norm(pos[None].astype(np.float64) - pos[:, None], axis=-1)
+        want = int(np.triu(d < radius, k=1).sum())
+        assert count_pairs(st, radius) == want
+
+
+# ---------------------------------------------------------------------------------------------- pheromone
+@ti.kernel
+def deposit_at(st: ti.template(), c: ti.i32, t: ti.i32, times: ti.i32, gamma: ti.f32):
+    for _ in range(1):
+        for _k in range(times):
+            lazy_deposit(st.phi_v, st.phi_t, st.pow_e, 0, c, t, gamma)
+
+
+@ti.kernel
+def read_at(st: ti.template(), c: ti.i32, t: ti.i32, gamma: ti.f32) -> ti.f32:
+    return lazy_value(st.phi_v, st.phi_t, st.pow_e, 0, c, t, gamma)
+
+
+def test_lazy_evaporation_matches_the_formula(grid, rng):
+    _, st = grid
+    gamma = 0.97
+    st.pow_e.from_numpy(np.power(gamma, np.arange(S.POW_TABLE, dtype=np.float64)).astype(np.float32)[None])
+    st.phi_v.fill(0)
+    st.phi_t.fill(0)
+    c, eager, t = 5 * W + 7, 0.0, 0
+    for _ in range(40):
+        t += 1
+        d = int(rng.integers(0, 4)) if rng.random() < 0.5 else 0
+        deposit_at(st, c, t, d, gamma)
+        eager = gamma * (eager + d)  # eqs. 1-2: deposit, then evaporate
+        assert read_at(st, c, t, gamma) == pytest.approx(eager, rel=1e-5)
+    before = read_at(st, c, t, gamma)
+    for k in (1, 7, 300, S.POW_TABLE + 5):  # the last one past the table, on the pow path
+        assert read_at(st, c, t + k, gamma) == pytest.approx(before * gamma ** k, rel=1e-4)
+
+
+def test_lazy_fields_equal_an_eager_run():
+    from space_ti import reference as R
+    from space_ti.config import SimConfig
+    from space_ti.maps import procedural_map
+    from space_ti.scenes import Scene
+    from space_ti.simulation import Simulation
+
+    sim = Simulation(Scene(procedural_map(seed=2, width=12.0, height=9.0, rooms=4), "space", 40), SimConfig(),
+                     seed=3, stop_at_target=False)
+    ref = R.from_simulation(sim)
+    phi, rho = ref.phi.astype(np.float64), ref.rho.astype(np.float64)
+    ge, gr = sim.config.gamma_e, sim.config.gamma_rho
+    st = sim.state
+    for _ in range(30):
+        pos = st.pos.to_numpy()[0]
+        sim.step(1)
+        n, lists = st.vis_n.to_numpy()[0], st.vis_list.to_numpy()[0]
+        d = np.bincount(np.concatenate([lists[i, : n[i]] for i in range(st.robots)]), minlength=phi.size)
+        phi = ge * (phi + d)
+        rho = gr * (rho + np.bincount(R.density_cell_of(ref, pos), minlength=rho.size))
+    np.testing.assert_allclose(sim.explore_field().reshape(-1), phi, rtol=1e-5, atol=1e-6)
+    np.testing.assert_allclose(sim.density_field().reshape(-1), rho, rtol=1e-5, atol=1e-6)
+    assert phi.max() > 1.0
+
+
+# ---------------------------------------------------------------------------------------------- collisions
+@ti.kernel
+def collide(st: ti.template()):
+    for _ in range(1):
+        build_hash(st, 0)
+        resolve_collisions(st, 0)
+
+
+def overlaps_left(st, occ, pos):
+    st.pos.from_numpy(pos[None].astype(np.float32))
+    collide(st)
+    p = st.pos.to_numpy()[0].astype(np.float64)
+    d = np.linalg.norm(p[None] - p[:, None], axis=-1) + np.eye(len(p))
+    walls = np.argwhere(occ == 1)[:, ::-1] * CELL  # lower-left corner (x, y) of each wall cell
+    wall_gap = min(np.linalg.norm(np.clip(q[None], walls, walls + CELL) - q, axis=1).min() for q in p)
+    return 2 * RADIUS - d.min(), RADIUS - wall_gap
+
+
+@pytest.fixture(scope="module")
+def room():
+    occ = walled(np.zeros((30, 30), np.uint8))
+    occ[12:18, 14] = 1
+    return occ, make_state(occ, robots=60)
+
+
+def test_no_overlaps_after_dense_placement_and_a_tick_of_driving(room, rng):
+    """Robots packed at random until no more fit near one another, each then moved up to one tick of
+    driving at full speed (0.02 m) in a random direction: the overlaps a tick can create."""
+    occ, st = room
+    for _ in range(3):
+        pos = []
+        while len(pos) < 60:
+            q = 0.3 + rng.random(2) * 1.6
+            if all(np.hypot(*(q - o)) >= 2 * RADIUS for o in pos) and not (1.3 <= q[0] <= 1.6 and 1.1 <= q[1] <= 1.9):
+                pos.append(q)
+        a = rng.random(60) * 2 * np.pi
+        pos = np.array(pos) + 0.02 * np.stack([np.cos(a), np.sin(a)], -1)
+        pair, wall = overlaps_left(st, occ, pos)
+        assert pair <= 0.002 + 1e-5 and wall <= 0.002 + 1e-5
+
+
+@pytest.mark.xfail(strict=True, reason="known: in a pack where every robot overlaps its neighbours by 0.03 m the "
+                   "12 Gauss-Seidel sweeps stop with about 0.006 m left, above the 0.002 m tolerance")
+def test_no_overlaps_in_a_jammed_pack(room, rng):
+    occ, st = room
+    lattice = np.stack(np.meshgrid(np.arange(10), np.arange(6)), -1).reshape(-1, 2)
+    pos = 0.4 + lattice * 2 * RADIUS * 0.8 + rng.normal(0, 0.01, (60, 2))
+    pair, wall = overlaps_left(st, occ, pos)
+    assert pair <= 0.002 + 1e-5 and wall <= 0.002 + 1e-5
+
+
+# ---------------------------------------------------------------------------------------------- drive
+@ti.kernel
+def drive_for(st: ti.template(), ticks: ti.i32, v: ti.f32, w: ti.f32):
+    for _ in range(1):
+        for _t in range(ticks):
+            for i in range(st.robots):
+                drive(st, 0, i, ti.math.vec2(v, w))
+
+
+@pytest.mark.parametrize("v,w", [(0.2, 0.0), (0.2, 1.5), (0.1, -2.8), (0.0, 2.0)])
+def test_drive_follows_the_closed_form_arc(grid, v, w):
+    _, st = grid
+    th0 = np.linspace(-3.0, 3.0, N).astype(np.float32)
+    p0 = np.full((N, 2), 2.0, np.float32)
+    st.pos.from_numpy(p0[None])
+    st.theta.from_numpy(th0[None])
+    ticks, dt = 50, 0.1
+    drive_for(st, ticks, v, w)
+    T = ticks * dt
+    if w == 0.0:
+        want = p0 + v * T * np.stack([np.cos(th0), np.sin(th0)], -1)
+    else:
+        want = p0 + v / w * np.stack([np.sin(th0 + w * T) - np.sin(th0), np.cos(th0) - np.cos(th0 + w * T)], -1)
+    # The midpoint rule drives v dt along the chord's direction, the arc's chord is 2 v/w sin(w dt / 2).
+    bound = ticks * v * dt * (w * dt) ** 2 / 24 + 1e-4
+    assert np.abs(st.pos.to_numpy()[0] - want).max() <= bound
+    heading = np.angle(np.exp(1j * (th0 + w * T)))
+    np.testing.assert_allclose(np.exp(1j * st.theta.to_numpy()[0]), np.exp(1j * heading), atol=1e-4)
+    assert np.all(np.abs(st.theta.to_numpy()[0]) <= math.pi + 1e-6)
