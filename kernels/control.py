@@ -9,7 +9,7 @@ import math
 import taichi as ti
 
 from space_ti.kernels.pheromone import lazy_value
-from space_ti.kernels.sensing import cell_of
+from space_ti.kernels.sensing import cell_of, density_cell_of
 from space_ti.kernels.state import (C_DT, C_PROX, C_RADIUS, C_WHEEL_BASE, FAR, FREE, P_DN, P_GE, P_GR,
                                     P_V, P_WE, P_WF, P_WN, P_WO, P_WRHO, P_WT, PROX_RAYS)
 from space_ti.kernels.neighbours import query_span, slot_of
@@ -48,15 +48,36 @@ def distance_gradient(st: ti.template(), b: ti.i32, c: ti.i32) -> vec2:
 
 
 @ti.func
-def pheromone_gradient(st: ti.template(), val: ti.template(), stamp: ti.template(), table: ti.template(),
-                       b: ti.i32, c: ti.i32, t: ti.i32, gamma: ti.f32) -> vec2:
+def explore_gradient(st: ti.template(), b: ti.i32, c: ti.i32, t: ti.i32) -> vec2:
+    """Gradient of phi_e on the occupancy grid; cells not known to be free are flat."""
     W = st.width
-    v0 = lazy_value(val, stamp, table, b, c, t, gamma)
+    gamma = st.params[b, P_GE]
+    v0 = lazy_value(st.phi_v, st.phi_t, st.pow_e, b, c, t, gamma)
     nb = ti.Vector([v0, v0, v0, v0])
     for k in ti.static(range(4)):
         n = c + ti.static((1, -1, 0, 0)[k]) + ti.static((0, 0, 1, -1)[k]) * W
         if st.known[b, n] == FREE:
-            nb[k] = lazy_value(val, stamp, table, b, n, t, gamma)
+            nb[k] = lazy_value(st.phi_v, st.phi_t, st.pow_e, b, n, t, gamma)
+    return vec2(nb[0] - nb[1], nb[2] - nb[3]) * 0.5
+
+
+@ti.func
+def density_gradient(st: ti.template(), b: ti.i32, p, t: ti.i32) -> vec2:
+    """Gradient of rho on the density grid; cells outside the map or without free space are flat."""
+    Wd, Hd = st.density_width, st.density_height
+    c = density_cell_of(st, p)
+    cy = c // Wd
+    cx = c - cy * Wd
+    gamma = st.params[b, P_GR]
+    v0 = lazy_value(st.rho_v, st.rho_t, st.pow_r, b, c, t, gamma)
+    nb = ti.Vector([v0, v0, v0, v0])
+    for k in ti.static(range(4)):
+        nx = cx + ti.static((1, -1, 0, 0)[k])
+        ny = cy + ti.static((0, 0, 1, -1)[k])
+        if 0 <= nx < Wd and 0 <= ny < Hd:
+            n = ny * Wd + nx
+            if st.density_free[n] == 1:
+                nb[k] = lazy_value(st.rho_v, st.rho_t, st.pow_r, b, n, t, gamma)
     return vec2(nb[0] - nb[1], nb[2] - nb[3]) * 0.5
 
 
@@ -67,11 +88,9 @@ def field_guidance(st: ti.template(), b: ti.i32, i: ti.i32, t: ti.i32) -> vec2:
     c = cell_of(st, st.pos[b, i])
     g = st.params[b, P_WF] * unit(-distance_gradient(st, b, c))
     if st.params[b, P_WE] > 0.0:
-        g += st.params[b, P_WE] * unit(-pheromone_gradient(st, st.phi_v, st.phi_t, st.pow_e, b, c, t,
-                                                            st.params[b, P_GE]))
+        g += st.params[b, P_WE] * unit(-explore_gradient(st, b, c, t))
     if st.params[b, P_WRHO] > 0.0:
-        g += st.params[b, P_WRHO] * unit(-pheromone_gradient(st, st.rho_v, st.rho_t, st.pow_r, b, c, t,
-                                                              st.params[b, P_GR]))
+        g += st.params[b, P_WRHO] * unit(-density_gradient(st, b, st.pos[b, i], t))
     return g
 
 

@@ -3,7 +3,7 @@
 import taichi as ti
 
 from space_ti.kernels.pheromone import lazy_deposit
-from space_ti.kernels.state import FREE, OBSTACLE, P_GE, P_GR, UNKNOWN
+from space_ti.kernels.state import C_DENSITY_CELL, FREE, OBSTACLE, P_GE, P_GR, UNKNOWN
 
 
 @ti.func
@@ -12,6 +12,14 @@ def cell_of(st: ti.template(), p) -> ti.i32:
     cx = ti.min(ti.max(ti.cast(ti.floor(p.x * inv), ti.i32), 0), st.width - 1)
     cy = ti.min(ti.max(ti.cast(ti.floor(p.y * inv), ti.i32), 0), st.height - 1)
     return cy * st.width + cx
+
+
+@ti.func
+def density_cell_of(st: ti.template(), p) -> ti.i32:
+    inv = 1.0 / st.consts[C_DENSITY_CELL]
+    cx = ti.min(ti.max(ti.cast(ti.floor(p.x * inv), ti.i32), 0), st.density_width - 1)
+    cy = ti.min(ti.max(ti.cast(ti.floor(p.y * inv), ti.i32), 0), st.density_height - 1)
+    return cy * st.density_width + cx
 
 
 @ti.func
@@ -68,4 +76,4 @@ def sense_and_deposit(st: ti.template(), b: ti.i32, t: ti.i32):
             refresh_visibility(st, b, i, c0)
         for k in range(st.vis_n[b, i]):
             lazy_deposit(st.phi_v, st.phi_t, st.pow_e, b, st.vis_list[b, i, k], t, ge)
-        lazy_deposit(st.rho_v, st.rho_t, st.pow_r, b, c0, t, gr)
+        lazy_deposit(st.rho_v, st.rho_t, st.pow_r, b, density_cell_of(st, st.pos[b, i]), t, gr)

@@ -21,8 +21,8 @@ NUM_PARAMS = 11
 
 # Constants of a state: columns of `consts[:]`.
 (C_RADIUS, C_CELL, C_DT, C_WHEEL_BASE, C_PROX, C_CONTACT, C_TOL, C_BUCKET, C_FIELD_PERIOD,
- C_STARTUP, C_TARGET_CELLS, C_STOP_AT_TARGET, C_RAB) = range(13)
-NUM_CONSTS = 13
+ C_STARTUP, C_TARGET_CELLS, C_STOP_AT_TARGET, C_RAB, C_DENSITY_CELL) = range(14)
+NUM_CONSTS = 14
 
 POW_TABLE = 1 << 14  # gamma^k is looked up for k below this, computed beyond it
 PROX_RAYS = 24  # the foot-bot's ring of proximity sensors
@@ -54,11 +54,16 @@ def sensing_disk(radius_cells: float) -> np.ndarray:
 @ti.data_oriented
 class SwarmState:
     def __init__(self, envs: int, robots: int, occ: np.ndarray, cspace: np.ndarray, reach: np.ndarray,
-                 disk: np.ndarray, max_ticks: int, bucket_cols: int, record_chunk: int = 0):
+                 density_free: np.ndarray, disk: np.ndarray, max_ticks: int, bucket_cols: int,
+                 record_chunk: int = 0):
         B, N = envs, robots
         H, W = occ.shape
         K = disk.shape[0]
         self.envs, self.robots, self.height, self.width, self.disk_size = B, N, H, W, K
+        # The density field lives on a coarser grid whose cell is the personal-space scale: a robot count
+        # per 0.1 m cell would only ever see neighbours that already touch.
+        Hd, Wd = density_free.shape
+        self.density_height, self.density_width = Hd, Wd
         self.max_ticks = max_ticks
         self.bucket_cols = bucket_cols
         self.hash_size = max(64, 1 << int(np.ceil(np.log2(4 * N))))
@@ -75,6 +80,7 @@ class SwarmState:
         self.occ = place(ti.u8, (H * W,))
         self.cspace = place(ti.u8, (H * W,))
         self.reach = place(ti.u8, (H * W,))
+        self.density_free = place(ti.u8, (Hd * Wd,))
         self.disk = place(ti.i32, (K, 5))
         self.consts = place(ti.f32, (NUM_CONSTS,))
         # Per environment.
@@ -87,8 +93,8 @@ class SwarmState:
         self.known = place(ti.i8, (B, H * W))
         self.phi_v = place(ti.f32, (B, H * W))
         self.phi_t = place(ti.i32, (B, H * W))
-        self.rho_v = place(ti.f32, (B, H * W))
-        self.rho_t = place(ti.i32, (B, H * W))
+        self.rho_v = place(ti.f32, (B, Hd * Wd))
+        self.rho_t = place(ti.i32, (B, Hd * Wd))
         self.dist = place(ti.i32, (B, H * W))
         self.queue = place(ti.i32, (B, H * W))
         self.scratch = place(ti.u8, (B, K))
@@ -115,9 +121,11 @@ class SwarmState:
         self.record = place(ti.f32, (B, max(1, record_chunk), N), 3)
         self._tree = fb.finalize()
 
-        self.load_map(occ, cspace, reach, disk)
+        self.load_map(occ, cspace, reach, density_free, disk)
 
-    def load_map(self, occ: np.ndarray, cspace: np.ndarray, reach: np.ndarray, disk: np.ndarray) -> None:
+    def load_map(self, occ: np.ndarray, cspace: np.ndarray, reach: np.ndarray, density_free: np.ndarray,
+                 disk: np.ndarray) -> None:
+        self.density_free.from_numpy(density_free.reshape(-1).astype(np.uint8))
         self.occ.from_numpy(occ.reshape(-1).astype(np.uint8))
         self.cspace.from_numpy(cspace.reshape(-1).astype(np.uint8))
         self.reach.from_numpy(reach.reshape(-1).astype(np.uint8))

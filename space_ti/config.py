@@ -21,8 +21,9 @@ else:  # pragma: no cover
     import tomli as tomllib
 
 
-def _p(default, unit: str, lo=None, hi=None, *, lo_open=False, hot=False, doc: str = ""):
-    return field(default=default, metadata=dict(unit=unit, lo=lo, hi=hi, lo_open=lo_open, hot=hot, doc=doc))
+def _p(default, unit: str, lo=None, hi=None, *, lo_open=False, hot=False, whole=False, doc: str = ""):
+    return field(default=default, metadata=dict(unit=unit, lo=lo, hi=hi, lo_open=lo_open, hot=hot, whole=whole,
+                                                doc=doc))
 
 
 @dataclass(frozen=True)
@@ -39,19 +40,22 @@ class SimConfig:
     proximity_range: float = _p(0.25, "m", 0.0, 2.0, lo_open=True, doc="reach of the 24 proximity rays beyond the body")
     # Layer 2: reactive safety, identical for every method.
     d_n: float = _p(0.5, "m", 0.0, 10.0, lo_open=True, hot=True, doc="personal-space radius of a(d) = max(0, 1 - d/d_n)")
-    w_n: float = _p(1.5, "1", 0.0, 100.0, hot=True, doc="neighbour-repulsion weight, the single shared safety parameter")
+    w_n: float = _p(4.0, "1", 0.0, 100.0, hot=True, doc="neighbour-repulsion weight, the single shared safety parameter")
     w_o: float = _p(1.0, "1", 0.0, 100.0, hot=True, doc="obstacle-avoidance weight of the proximity vector r_i")
     # Layer 1: field guidance.
     w_f: float = _p(1.0, "1", 0.0, 100.0, hot=True, doc="frontier-distance weight, the efficiency drive")
     w_e: float = _p(0.4, "1", 0.0, 100.0, hot=True, doc="explore-pheromone weight (SPACE only)")
-    w_rho: float = _p(0.4, "1", 0.0, 100.0, hot=True, doc="density weight (SPACE and MMPF)")
+    w_rho: float = _p(0.6, "1", 0.0, 100.0, hot=True, doc="density weight (SPACE and MMPF)")
     gamma_e: float = _p(0.99, "1/tick", 0.0, 1.0, lo_open=True, hot=True, doc="explore-pheromone decay per tick")
     gamma_rho: float = _p(0.7, "1/tick", 0.0, 1.0, lo_open=True, hot=True, doc="density decay per tick, much faster than gamma_e")
+    density_cell: float = _p(0.5, "m", 0.02, 5.0, doc="cell of the density grid: the scale at which crowding is counted")
     field_period: float = _p(1.0, "s", 0.0, 100.0, lo_open=True, doc="T_f, the period of the frontier-distance BFS")
     # Baseline parameters (used only by their method).
     w_t: float = _p(1.0, "1", 0.0, 100.0, hot=True, doc="lane: handed tangential (right-sidestep) weight")
     walk_persistence: float = _p(0.9, "1", 0.0, 0.999, hot=True,
                                  doc="random: wrapped-Cauchy concentration of the turning angle per tick")
+    alloc_clusters: float = _p(8, "1", 1, 16, whole=True,
+                               doc="alloc: frontier clusters kept per update (the largest; smaller ones merge into the nearest)")
     # World discretisation and metrics.
     cell_size: float = _p(0.1, "m", 0.02, 1.0, doc="occupancy-grid cell edge")
     door_width: float = _p(0.9, "m", 0.2, 5.0, doc="width of doors carved to join isolated free components")
@@ -75,6 +79,8 @@ class SimConfig:
             if (lo is not None and below) or (hi is not None and value > hi):
                 left = "(" if m["lo_open"] else "["
                 raise SpaceError(f"parameter {f.name}: {value} is outside {left}{lo}, {hi}] {m['unit']}")
+            if m["whole"] and value != int(value):
+                raise SpaceError(f"parameter {f.name}: must be a whole number, got {value}")
             object.__setattr__(self, f.name, value)
         if self.d_n > self.rab_range:
             raise SpaceError(f"parameter d_n: {self.d_n} m exceeds rab_range {self.rab_range} m")

@@ -41,6 +41,18 @@ def layout_of(plan, radius: float) -> Layout:
     return Layout(cspace, reach, start, int(reach.sum()))
 
 
+def density_grid(reach: np.ndarray, cell: float, density_cell: float) -> np.ndarray:
+    """(Hd, Wd) mask of density cells holding reachable free space; a density cell spans whole
+    occupancy cells only when `density_cell` is a multiple of `cell`, else cells are assigned by centre."""
+    H, W = reach.shape
+    Hd, Wd = int(math.ceil(H * cell / density_cell)), int(math.ceil(W * cell / density_cell))
+    ys, xs = np.nonzero(reach)
+    mask = np.zeros((Hd, Wd), bool)
+    mask[np.minimum(((ys + 0.5) * cell / density_cell).astype(int), Hd - 1),
+         np.minimum(((xs + 0.5) * cell / density_cell).astype(int), Wd - 1)] = True
+    return mask
+
+
 class _Pool:
     """Released states by shape, so a sweep's next run on the same map reuses fields and compiled kernels."""
 
@@ -56,7 +68,9 @@ class _Pool:
         self.free.setdefault(key, []).append(item)
         while sum(len(v) for v in self.free.values()) > self.keep:
             oldest = next(k for k, v in self.free.items() if v)
-            self.free[oldest].pop(0)[0].destroy()
+            state, method = self.free[oldest].pop(0)
+            method.destroy()
+            state.destroy()
             if not self.free[oldest]:
                 del self.free[oldest]
 
@@ -105,14 +119,16 @@ class Simulation:
         bucket_cols = int(math.ceil(W * plan.cell / bucket)) + 1
         self.max_ticks = cfg.max_ticks
         self.record_chunk = 256 if record else 0
-        key = (B, N, H, W, disk.shape[0], self.max_ticks, bucket_cols, self.record_chunk, scene.method)
+        self.density_free = density_grid(self.layout.reach, plan.cell, cfg.density_cell)
+        key = (B, N, H, W, self.density_free.shape, disk.shape[0], self.max_ticks, bucket_cols,
+               self.record_chunk, scene.method)
         reused = _pool.take(key)
         if reused is not None:
             self.state, self.method = reused
-            self.state.load_map(plan.occ, self.layout.cspace, self.layout.reach, disk)
+            self.state.load_map(plan.occ, self.layout.cspace, self.layout.reach, self.density_free, disk)
         else:
-            self.state = S.SwarmState(B, N, plan.occ, self.layout.cspace, self.layout.reach, disk,
-                                      self.max_ticks, bucket_cols, self.record_chunk)
+            self.state = S.SwarmState(B, N, plan.occ, self.layout.cspace, self.layout.reach, self.density_free,
+                                      disk, self.max_ticks, bucket_cols, self.record_chunk)
             self.method = self.method_cls(self.state)
         self._finalizer = weakref.finalize(self, _pool.give, key, (self.state, self.method))
 
@@ -130,6 +146,7 @@ class Simulation:
         consts[S.C_TARGET_CELLS] = self.target_cells = int(math.ceil(cfg.coverage_target * self.layout.reach_cells))
         consts[S.C_STOP_AT_TARGET] = 1.0 if stop_at_target else 0.0
         consts[S.C_RAB] = cfg.rab_range
+        consts[S.C_DENSITY_CELL] = cfg.density_cell
         self.state.consts.from_numpy(consts)
         self._reset()
 
@@ -250,16 +267,32 @@ class Simulation:
         return self._lazy(self.state.phi_v, self.state.phi_t, self.config.gamma_e, env)
 
     def density_field(self, env: int = 0) -> np.ndarray:
-        return self._lazy(self.state.rho_v, self.state.rho_t, self.config.gamma_rho, env)
+        """rho on its own grid (Hd, Wd) of `density_cell` metres; see `density_on_map` for the map grid."""
+        t = self.tick_of(env)
+        shape = self.density_free.shape
+        age = t - self.state.rho_t.to_numpy()[env].reshape(shape).astype(np.int64)
+        val = self.state.rho_v.to_numpy()[env].reshape(shape).astype(np.float64)
+        return (val * np.power(self.config.gamma_rho, age)).astype(np.float32)
+
+    def density_on_map(self, env: int = 0) -> np.ndarray:
+        """rho sampled at every occupancy cell's centre, (H, W)."""
+        H, W = self.scene.plan.occ.shape
+        r = self.scene.plan.cell / self.config.density_cell
+        rho = self.density_field(env)
+        iy = np.minimum(((np.arange(H) + 0.5) * r).astype(int), rho.shape[0] - 1)
+        ix = np.minimum(((np.arange(W) + 0.5) * r).astype(int), rho.shape[1] - 1)
+        return rho[np.ix_(iy, ix)]
 
     def coverage(self, env: int = 0) -> float:
         return int(self.state.covered.to_numpy()[env]) / self.layout.reach_cells
 
     def trajectory(self, env: int = 0) -> np.ndarray:
-        """Recorded poses (T + 1, N, 3) of x, y, theta from tick 0 (needs record=True)."""
+        """Recorded poses (T + 1, N, 3) of x, y, theta from tick 0 to this environment's last tick T
+        (needs record=True); the buffer beyond T holds stale frames of earlier chunks."""
         if not self.record_chunk:
             raise SpaceError("this simulation was not created with record=True")
-        return np.concatenate([self.start_pose(env)[None]] + [r[env] for r in self._records], axis=0)
+        poses = np.concatenate([self.start_pose(env)[None]] + [r[env] for r in self._records], axis=0)
+        return poses[: self.tick_of(env) + 1]
 
     def start_pose(self, env: int = 0) -> np.ndarray:
         return self._start_poses[env]

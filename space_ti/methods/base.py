@@ -29,6 +29,9 @@ class Method:
         w = {P_WF: config.w_f, P_WE: config.w_e, P_WRHO: config.w_rho, P_WT: 0.0}
         return {k: (v if k in self.uses else 0.0) for k, v in w.items()}
 
+    def destroy(self) -> None:
+        """Free fields the method allocated itself; the state pool calls this when it evicts a state."""
+
     def reset(self, config: SimConfig, seeds: list) -> None:
         """Clear per-run state of the method before tick 0."""
 
