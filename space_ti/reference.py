@@ -127,8 +127,11 @@ def visibility(occ: np.ndarray, width: int, disk: np.ndarray, centres: np.ndarra
     walls. Parents lie on the previous ring (max(|dy|, |dx|) one less), so rings are processed in order.
     """
     dy, dx, pdy, pdx, parent = (disk[:, k].astype(np.int64) for k in range(5))
+    height = len(occ) // width
     cy, cx = (centres // width)[:, None], (centres % width)[:, None]
-    cells = (cy + dy) * width + cx + dx
+    # Disk cells beyond the map are never seen (the map's wall border hides them); index them safely.
+    inside = (cy + dy >= 0) & (cy + dy < height) & (cx + dx >= 0) & (cx + dx < width)
+    cells = np.where(inside, (cy + dy) * width + cx + dx, 0)
     seen = np.zeros(cells.shape, bool)
     ring = np.maximum(np.abs(dy), np.abs(dx))
     seen[:, ring == 0] = True
@@ -137,9 +140,9 @@ def visibility(occ: np.ndarray, width: int, disk: np.ndarray, centres: np.ndarra
         p = parent[k]
         ok = seen[:, p] & (occ[cells[:, p]] == 0)
         diag = (dy[k] != pdy[k]) & (dx[k] != pdx[k])
-        side_a = occ[(cy + pdy[k]) * width + cx + dx[k]] == 1
-        side_b = occ[(cy + dy[k]) * width + cx + pdx[k]] == 1
-        seen[:, k] = ok & ~(diag & side_a & side_b)
+        side_a = occ[np.clip((cy + pdy[k]) * width + cx + dx[k], 0, len(occ) - 1)] == 1
+        side_b = occ[np.clip((cy + dy[k]) * width + cx + pdx[k], 0, len(occ) - 1)] == 1
+        seen[:, k] = ok & ~(diag & side_a & side_b) & inside[:, k]
     return cells, seen
 
 

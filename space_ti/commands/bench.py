@@ -1,0 +1,28 @@
+"""`space-ti bench`: the benchmark suite (`space_ti.bench`), printed as it runs, optionally saved as JSON."""
+
+from __future__ import annotations
+
+from space_ti.errors import SpaceError
+from space_ti.io import check_writable, write_json
+
+
+def register(sub) -> None:
+    p = sub.add_parser("bench", help="measure throughput, stage times, batching, start-up and memory")
+    p.add_argument("--quick", action="store_true", help="fewer swarm sizes and shorter timings (about 3 minutes)")
+    p.add_argument("--json", metavar="out.json", help="write every figure to this file")
+    p.set_defaults(func=main)
+
+
+def main(args) -> int:
+    from space_ti import bench
+
+    if args.json:
+        check_writable(args.json)
+    missing = [rel for rel, _ in bench.MAPS.values() if not (bench.MAPS_DIR / rel).is_file()]
+    if missing:
+        raise SpaceError(f"bench needs the real maps under {bench.MAPS_DIR}; missing {missing[0]}")
+    res = bench.suite(args.quick, log=lambda line: print(line, flush=True))
+    if args.json:
+        write_json(args.json, res)
+        print(f"wrote {args.json}")
+    return 0
