@@ -81,9 +81,13 @@ def main(args) -> int:
         docs = [result_document(sim, plan, env, t2 - t0) for env in range(len(seeds))]
         write_json(args.out, docs[0] if len(docs) == 1 else docs)
     if args.record:
+        trajs = [sim.trajectory(e) for e in range(len(seeds))]
+        longest = max(len(t) for t in trajs)
+        # An environment that reached its target before the others stands still for the rest of the batch.
+        poses = np.stack([np.concatenate([t, np.repeat(t[-1:], longest - len(t), axis=0)]) for t in trajs])
         with atomic_path(args.record) as tmp:
             with open(tmp, "wb") as fh:
-                np.savez_compressed(fh, poses=np.stack([sim.trajectory(e) for e in range(len(seeds))]),
+                np.savez_compressed(fh, poses=poses, ticks=np.array([len(t) - 1 for t in trajs]),
                                     seeds=np.array(seeds), cell=plan.cell, occ=plan.occ,
                                     dt=config.tick, robot_radius=config.robot_radius)
     if args.snapshot:
