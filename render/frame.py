@@ -17,6 +17,8 @@ import numpy as np
 from space_ti.errors import SpaceError
 
 WALL = (38, 38, 44)
+SOLID = (232, 232, 234)  # obstacle away from free space (outside the building, solid blocks)
+WALL_DEPTH = 3  # obstacle cells this close to free space are wall: walls up to 0.6 m thick stay solid
 FREE = (255, 255, 255)
 UNKNOWN = (196, 196, 196)
 ROBOT = (214, 39, 40)
@@ -70,6 +72,9 @@ def overlay_field(sim, name: str, env: int = 0) -> np.ndarray:
 def map_layer(occ: np.ndarray, known: np.ndarray | None, px_per_cell: float) -> np.ndarray:
     """Walls dark, explored free white, unexplored grey, scaled so a cell is px_per_cell pixels.
 
+    Only obstacle cells near free space are drawn as walls; the rest (the outside, solid blocks) is
+    pale, so the building's outline reads as lines rather than as black masses.
+
     Cells are enlarged by whole pixels (crisp edges) and, for a fractional scale, area-averaged down, so
     edges stay sharp without aliasing.
     """
@@ -79,7 +84,8 @@ def map_layer(occ: np.ndarray, known: np.ndarray | None, px_per_cell: float) -> 
         img[:] = FREE
     else:
         img[known == 1] = FREE
-    img[occ == 1] = WALL
+    img[occ == 1] = SOLID
+    img[wall_cells(occ)] = WALL
     img = img[::-1]
     H, W = occ.shape
     out = (max(1, int(round(W * px_per_cell))), max(1, int(round(H * px_per_cell))))
@@ -89,6 +95,13 @@ def map_layer(occ: np.ndarray, known: np.ndarray | None, px_per_cell: float) -> 
     if img.shape[1] != out[0] or img.shape[0] != out[1]:
         img = cv2.resize(img, out, interpolation=cv2.INTER_AREA)
     return np.ascontiguousarray(img)
+
+
+def wall_cells(occ: np.ndarray) -> np.ndarray:
+    """Obstacle cells within WALL_DEPTH cells (Chebyshev) of a free cell."""
+    k = 2 * WALL_DEPTH + 1
+    near_free = cv2.dilate((occ == 0).astype(np.uint8), np.ones((k, k), np.uint8)) > 0
+    return (occ == 1) & near_free
 
 
 def to_pixels(xy: np.ndarray, cell: float, px_per_cell: float, height_px: int) -> np.ndarray:

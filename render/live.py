@@ -132,8 +132,11 @@ class LiveApp:
     # ---------------------------------------------------------------------------------------------- window
     def window_image(self) -> np.ndarray:
         m = self.sim.metrics(0)
+        # Contacts are not counted during the start-up window, so there is no rate yet.
+        rate = m["contact_rate"]
+        rate = "-" if rate != rate else f"{rate:.3f}"
         lines = (f"{self.method}" + ("  (paused)" if self.paused else ""),
-                 f"coverage {m['coverage']:.1%}   contact rate {m['contact_rate']:.3f}")
+                 f"coverage {m['coverage']:.1%}   contact rate {rate}")
         img = render(self.sim, 0, self.ppc, overlay=self.overlay, lines=lines)
         h = max(img.shape[0], self.panel_height())
         out = np.empty((h, img.shape[1] + PANEL, 3), np.uint8)

@@ -1,6 +1,6 @@
 """Trajectory grids (the paper's Figs. 3 and 4): rows are methods, columns instants.
 
-Each method runs once, past its coverage target, to the last requested tick, with every pose recorded;
+Each method runs once, past its coverage target, to the last requested tick, with every position kept;
 the explored map is captured at each instant while stepping, since the simulator keeps only the
 current one. A panel is the map explored by then, every robot's path so far as ink (see `render.trails`)
 and the robots where they stand.
@@ -30,7 +30,7 @@ class MethodRun:
     ticks: list[int]
     known: list[np.ndarray]  # explored map at each instant
     coverage: list[float]
-    poses: np.ndarray  # (last tick + 1, N, 3) x, y, theta from tick 0
+    poses: np.ndarray  # (last tick + 1, N, 2) positions from tick 0
 
 
 def check_ticks(ticks: list[int]) -> list[int]:
@@ -58,17 +58,23 @@ def run_methods(plan, methods: list[str], robots: int, ticks: list[int], seed: i
                desc="simulating")
     for scene in scenes:
         bar.set_postfix_str(scene.method)
-        sim = Simulation(scene, config, seed, record=True, stop_at_target=False, threads=threads)
+        # Poses are sampled tick by tick rather than recorded in the kernel: a launch is cheap next to a
+        # tick of hundreds of robots, and the runs then share compiled kernels with every other command.
+        sim = Simulation(scene, config, seed, stop_at_target=False, threads=threads)
         try:
+            poses = np.empty((ticks[-1] + 1, robots, 2), np.float32)
+            poses[0] = sim.positions(0)
             known, cover = [], []
             for t in ticks:
                 while sim.ticks_done < t:
-                    n = min(t - sim.ticks_done, 100)
-                    sim.step(n)
-                    bar.update(n)
+                    sim.step(1)
+                    poses[sim.ticks_done] = sim.positions(0)
+                    if sim.ticks_done % 100 == 0:
+                        bar.update(100)
                 known.append(sim.known_map(0).copy())
                 cover.append(sim.coverage(0))
-            runs.append(MethodRun(scene.method, ticks, known, cover, sim.trajectory(0)[: ticks[-1] + 1]))
+            bar.update(ticks[-1] - ticks[-1] // 100 * 100)
+            runs.append(MethodRun(scene.method, ticks, known, cover, poses))
         finally:
             sim.close()
     bar.close()

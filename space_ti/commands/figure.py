@@ -79,6 +79,13 @@ def register(sub) -> None:
         q.set_defaults(preset=path)
 
 
+def preset_methods(listed: list[str]) -> tuple[list[str], list[str]]:
+    """The preset's methods this build has, and those it lacks."""
+    from space_ti.methods import REGISTRY
+
+    return [m for m in listed if m in REGISTRY], [m for m in listed if m not in REGISTRY]
+
+
 def maps_dir(arg: str | None) -> Path:
     d = Path(arg or os.environ.get("SPACE_TI_MAPS") or DEFAULT_MAPS)
     if not d.is_dir():
@@ -106,7 +113,6 @@ def resolve_preset(args):
 def main(args) -> int:
     from space_ti.config import SimConfig, load_config, parse_assignments
     from space_ti.io import check_writable
-    from space_ti.methods import REGISTRY
     from space_ti.render.trajectories import check_ticks, trajectory_figure
     from space_ti.scenes import make_plan
 
@@ -127,8 +133,7 @@ def main(args) -> int:
         if args.methods is not None:
             methods = _names(args.methods)
         else:
-            methods = [m for m in fig["methods"] if m in REGISTRY]
-            missing = [m for m in fig["methods"] if m not in REGISTRY]
+            methods, missing = preset_methods(list(fig["methods"]))
             if missing:
                 print(f"space-ti: note: leaving out {', '.join(missing)} (not in this build's methods)",
                       file=sys.stderr)
