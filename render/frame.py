@@ -134,8 +134,7 @@ def ink(img: np.ndarray, density: np.ndarray, per_pass: float = 0.4, color=INK) 
     return np.clip(out + 0.5, 0, 255).astype(np.uint8)
 
 
-def blend_overlay(img: np.ndarray, values: np.ndarray, mask: np.ndarray, name: str,
-                  px_per_cell: float) -> tuple[float, float]:
+def blend_overlay(img: np.ndarray, values: np.ndarray, mask: np.ndarray, name: str) -> tuple[float, float]:
     """Colour-map `values` (H, W grid) over the cells in `mask`; returns the (lo, hi) the colours span."""
     ov = OVERLAYS[name]
     ok = mask & np.isfinite(values)
@@ -254,7 +253,7 @@ def compose(p: Picture, px_per_cell: float) -> np.ndarray:
     H = img.shape[0]
     if p.overlay is not None and p.overlay_values is not None:
         mask = (p.known == 1) if p.known is not None else (p.occ == 0)
-        lo, hi = blend_overlay(img, p.overlay_values, mask, p.overlay, px_per_cell)
+        lo, hi = blend_overlay(img, p.overlay_values, mask, p.overlay)
         draw_legend(img, p.overlay, lo, hi)
     if p.density is not None:
         img = ink(img, p.density)

@@ -105,18 +105,16 @@ class GridLayout:
     height_px: int
     dpi: float
     boxes: list[list[tuple[int, int, int, int]]]  # per panel (x0, y0, w, h) in output pixels, y down
-    font_pt: float
 
 
-def grid_layout(rows: int, cols: int, panel_w: int, panel_h: int, width_in: float, font_pt: float = 8.0,
-                scale_bar: bool = True) -> GridLayout:
+def grid_layout(rows: int, cols: int, panel_w: int, panel_h: int, width_in: float, font_pt: float = 8.0) -> GridLayout:
     """Pixel-exact placement: panels are shown at their native resolution, and the dpi makes the whole
     figure `width_in` inches wide, so labels in points have their printed size."""
     # Margins scale with the label height, which depends on the dpi, which depends on the margins:
     # solve the one linear equation for the dpi.
     line_in = font_pt * 1.5 / 72
     gap_in = line_in * 0.25
-    left_in, top_in, bottom_in, right_in = line_in * 1.3, line_in * 1.2, (line_in * 1.8 if scale_bar else gap_in), gap_in
+    left_in, top_in, bottom_in, right_in = line_in * 1.3, line_in * 1.2, line_in * 1.8, gap_in  # bottom: scale bar
     panels_px = cols * panel_w
     fixed_in = left_in + right_in + (cols - 1) * gap_in
     if width_in <= fixed_in:
@@ -128,7 +126,7 @@ def grid_layout(rows: int, cols: int, panel_w: int, panel_h: int, width_in: floa
     Hh = top + rows * panel_h + (rows - 1) * gap + bottom
     boxes = [[(left + c * (panel_w + gap), top + r * (panel_h + gap), panel_w, panel_h) for c in range(cols)]
              for r in range(rows)]
-    return GridLayout(W, Hh, W / width_in, boxes, font_pt)
+    return GridLayout(W, Hh, W / width_in, boxes)
 
 
 def save_grid(panels: list[list[np.ndarray]], row_labels: list[str], col_labels: list[str], path,

@@ -60,3 +60,12 @@ def test_live_window_runs_a_script_and_shows_map_and_robots(display, tmp_path, m
     red = (area[..., 0] > 150) & (area[..., 1] < 110) & (area[..., 2] < 110)
     n, _ = cv2.connectedComponents(red.astype(np.uint8))
     assert n - 1 >= ROBOTS // 2, "the robots are drawn"
+
+
+def test_live_without_a_display_is_a_one_line_error(monkeypatch, capsys):
+    from space_ti.cli import main
+
+    monkeypatch.delenv("DISPLAY", raising=False)
+    monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
+    assert main(["live", "--robots", str(ROBOTS), "--set", "max_time=40", "--frames", "1"]) == 2
+    assert "no display" in capsys.readouterr().err
