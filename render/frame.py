@@ -41,7 +41,7 @@ class Overlay:
 
 OVERLAYS = {
     "phi_e": Overlay("phi_e", "explore pheromone", cv2.COLORMAP_INFERNO, True),
-    "rho": Overlay("rho", "density", cv2.COLORMAP_HOT, True),
+    "rho": Overlay("rho", "density", cv2.COLORMAP_COOL, True),
     "D_f": Overlay("D_f", "frontier distance [m]", cv2.COLORMAP_VIRIDIS, False),
 }
 
@@ -63,7 +63,7 @@ def overlay_field(sim, name: str, env: int = 0) -> np.ndarray:
     if name == "phi_e":
         return sim.explore_field(env).astype(np.float32)
     if name == "rho":
-        return sim.density_field(env).astype(np.float32)
+        return sim.density_on_map(env).astype(np.float32)
     d = sim.frontier_distance(env).astype(np.float32) * sim.scene.plan.cell
     d[d < 0] = np.nan
     return d

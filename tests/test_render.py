@@ -131,6 +131,10 @@ def test_snapshot_shows_the_robots_where_the_simulation_has_them(plan, tmp_path)
         walls = F.wall_cells(plan.occ)[::-1].astype(np.uint8)
         walls = cv2.resize(walls, (img.shape[1], img.shape[0]), interpolation=cv2.INTER_NEAREST) == 1
         assert walls.any() and close(img[walls], F.WALL, 40).mean() > 0.9, "walls where the map has walls"
+        plain = F.render(sim, px_per_cell=2)
+        for name in F.overlay_names():
+            shown = F.render(sim, px_per_cell=2, overlay=name)
+            assert shown.shape == plain.shape and np.abs(shown.astype(int) - plain).mean() > 0.5, name
     finally:
         sim.close()
 
