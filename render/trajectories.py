@@ -180,14 +180,3 @@ def save_grid(panels: list[list[np.ndarray]], row_labels: list[str], col_labels:
         fig.savefig(tmp, format=fmt, dpi=lay.dpi, facecolor=tuple(v / 255 for v in FREE))
     return lay
 
-
-def trajectory_figure(plan, methods: list[str], robots: int, ticks: list[int], seed: int, config, out,
-                      panel_width: int = 640, width_in: float = 7.0, threads: int | None = None,
-                      progress: bool = True) -> GridLayout:
-    runs = run_methods(plan, methods, robots, ticks, seed, config, threads, progress)
-    ppc = panel_width / plan.occ.shape[1]
-    grid = panel_images(runs, plan, ppc, config.robot_radius)
-    cols = [f"t = {t}" for t in ticks]
-    rows = [DISPLAY.get(m, m) for m in methods]
-    return save_grid(grid, rows, cols, out, ppc / plan.cell, width_in)
-

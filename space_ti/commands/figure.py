@@ -113,7 +113,7 @@ def resolve_preset(args):
 def main(args) -> int:
     from space_ti.config import SimConfig, load_config, parse_assignments
     from space_ti.io import check_writable
-    from space_ti.render.trajectories import check_ticks, trajectory_figure
+    from space_ti.render.trajectories import DISPLAY, check_ticks, panel_images, run_methods, save_grid
     from space_ti.scenes import make_plan
 
     check_writable(args.out)
@@ -153,8 +153,13 @@ def main(args) -> int:
     if not width_in > 0:
         raise SpaceError(f"--width-in: must be positive, got {width_in}")
     t0 = time.perf_counter()
-    lay = trajectory_figure(plan, methods, robots, ticks, seed, config, args.out, panel_width=panel_width,
-                            width_in=width_in, threads=args.threads)
+    runs = run_methods(plan, methods, robots, ticks, seed, config, args.threads)
+    t1 = time.perf_counter()
+    ppc = panel_width / plan.occ.shape[1]
+    grid = panel_images(runs, plan, ppc, config.robot_radius)
+    lay = save_grid(grid, [DISPLAY.get(m, m) for m in methods], [f"t = {t}" for t in ticks], args.out,
+                    ppc / plan.cell, width_in)
+    t2 = time.perf_counter()
     print(f"wrote {args.out}: {len(methods)} x {len(ticks)} panels, {lay.width_px} x {lay.height_px} px "
-          f"({width_in:g} in at {lay.dpi:.0f} dpi), {time.perf_counter() - t0:.1f} s")
+          f"({width_in:g} in at {lay.dpi:.0f} dpi); simulated in {t1 - t0:.1f} s, drawn in {t2 - t1:.1f} s")
     return 0
