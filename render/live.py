@@ -11,6 +11,7 @@ slider's value, or presses a key (`frame:press=o`).
 from __future__ import annotations
 
 import os
+import time
 from dataclasses import dataclass
 
 import numpy as np
@@ -172,6 +173,7 @@ class LiveApp:
             sliders[name].value = getattr(self.config, name)
         tick_label, cover_label, contact_label = gui.label("tick"), gui.label("coverage"), gui.label("contact rate")
         pending = list(script)
+        t0 = time.perf_counter()
         try:
             while gui.running:
                 shot = None
@@ -214,7 +216,8 @@ class LiveApp:
                 if last:
                     break
             m = self.sim.metrics(0)
-            return {"frames": self.frame, "tick": self.sim.tick_of(0), "method": self.method,
+            return {"frames": self.frame, "fps": self.frame / max(time.perf_counter() - t0, 1e-9),
+                    "tick": self.sim.tick_of(0), "method": self.method,
                     "overlay": self.overlay or "none", "coverage": m["coverage"],
                     "contact_rate": m["contact_rate"],
                     "params": {name: getattr(self.sim.config, name) for name in sliders}}

@@ -43,6 +43,6 @@ def main(args) -> int:
                   ticks_per_frame=args.ticks_per_frame, overlay=check_overlay(args.overlay), threads=args.threads)
     info = app.run(frames=args.frames, script=script, screenshot=args.screenshot)
     params = " ".join(f"{k}={v:.6g}" for k, v in info["params"].items())
-    print(f"live: {info['frames']} frames, tick {info['tick']}, method {info['method']}, overlay {info['overlay']}, "
+    print(f"live: {info['frames']} frames ({info['fps']:.1f} per second), tick {info['tick']}, method {info['method']}, overlay {info['overlay']}, "
           f"coverage {info['coverage']:.3f}, contact rate {info['contact_rate']:.3f}, {params}")
     return 0
