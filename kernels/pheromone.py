@@ -30,7 +30,11 @@ def lazy_value(val: ti.template(), stamp: ti.template(), table: ti.template(), b
 def lazy_deposit(val: ti.template(), stamp: ti.template(), table: ti.template(), b: ti.i32, c: ti.i32,
                  t: ti.i32, gamma: ti.f32):
     """A unit deposit at tick t, before that tick's evaporation."""
-    if stamp[b, c] != t:
-        val[b, c] *= decay(table, b, t - stamp[b, c], gamma)
+    # One load and one store per field: in the fused tick kernel the optimiser cannot be relied on to
+    # merge repeated accesses (it measurably gives up in a function that size).
+    t0 = stamp[b, c]
+    v = val[b, c]
+    if t0 != t:
+        v *= decay(table, b, t - t0, gamma)
         stamp[b, c] = t
-    val[b, c] += gamma
+    val[b, c] = v + gamma
