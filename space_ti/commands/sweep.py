@@ -2,7 +2,31 @@
 
 from __future__ import annotations
 
+import argparse
+
 from space_ti.commands.common import positive_int
+
+PRESET_FORMAT = """Run every (map, method, N, seed) of a preset in worker processes and store each finished run in
+an SQLite database at once. Rerunning the same command skips what is stored, so an interrupted sweep
+resumes where it stopped; `space-ti report DB` then writes Table I and Fig. 1.
+
+Presets: smoke, paper-houseexpo, paper-kth (scenes/*.toml), or your own TOML file:
+
+    name = "my-sweep"                # default: the file name
+    dataset = "HouseExpo"            # label in the report
+    maps = ["houseexpo/x.json", "procedural:1"]   # relative to --maps-dir
+    all_maps = ["houseexpo/*.json"]  # optional globs that --all uses instead of maps
+    map_scale = 1.0                  # KTH worlds: 0.5
+    methods = ["frontier", "space"]  # see `space-ti methods`
+    robots = [16, 64]
+    seeds = 4                        # seeds 1..4, or a list
+    batch_seeds = 4                  # seeds per batched simulation
+    [sim]                            # parameter overrides, see `space-ti params`
+    max_time = 600.0
+    [quick]                          # what --quick selects: maps, methods, robots, seeds, batch_seeds
+    seeds = 2
+
+Unknown keys are errors."""
 
 
 def add_selection_args(p) -> None:
@@ -15,13 +39,16 @@ def add_selection_args(p) -> None:
     p.add_argument("--quick", action="store_true", help="the preset's [quick] selection: a few maps, seeds, sizes")
     p.add_argument("--executor", choices=("local", "dask"), default="local",
                    help="local process pool (default) or Dask distributed")
-    p.add_argument("--scheduler", metavar="ADDR", help="Dask scheduler address (default: start a LocalCluster)")
+    p.add_argument("--scheduler", metavar="ADDR",
+                   help="Dask scheduler address (default: start a LocalCluster); start its workers with "
+                        "--nthreads 1, since each task initialises Taichi for its process")
     p.add_argument("--retry-failed", action="store_true", help="rerun runs stored as failed")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
 
 
 def register(sub) -> None:
-    p = sub.add_parser("sweep", help="run a preset's sweep into a results database (resumable)")
+    p = sub.add_parser("sweep", help="run a preset's sweep into a results database (resumable)",
+                       description=PRESET_FORMAT, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("preset", metavar="PRESET_OR_FILE", help="a preset name (see scenes/) or a preset .toml file")
     p.add_argument("--db", default="results.sqlite", metavar="FILE", help="results database (default results.sqlite)")
     p.add_argument("--all", action="store_true", help="every map the preset's all_maps globs match")
@@ -49,7 +76,9 @@ def sweep_preset(preset_name: str, args, db: str, *, all_maps: bool = False, bat
                       scheduler=args.scheduler, retry_failed=args.retry_failed, quiet=args.quiet)
     print(f"{preset.name}: {stats.done} runs done, {stats.failed} failed, {stats.skipped} already stored; "
           f"{stats.seconds:.0f} s, {stats.runs_per_minute:.1f} runs/min, "
-          f"{stats.robot_ticks_per_second:,.0f} robot-ticks/s")
+          f"{stats.robot_ticks_per_second:,.0f} robot-ticks/s overall, "
+          f"{stats.sim_robot_ticks_per_second:,.0f} per worker while stepping "
+          f"(set-up and kernel compiles {stats.setup_seconds:.0f} s, stepping {stats.sim_seconds:.0f} s)")
     return stats
 
 

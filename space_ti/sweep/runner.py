@@ -26,6 +26,8 @@ class SweepStats:
     failed: int = 0
     robot_ticks: int = 0
     seconds: float = 0.0
+    setup_seconds: float = 0.0  # summed over tasks: map loading and kernel compiles
+    sim_seconds: float = 0.0    # summed over tasks: stepping only
 
     @property
     def runs_per_minute(self) -> float:
@@ -34,6 +36,11 @@ class SweepStats:
     @property
     def robot_ticks_per_second(self) -> float:
         return self.robot_ticks / self.seconds if self.seconds > 0 else 0.0
+
+    @property
+    def sim_robot_ticks_per_second(self) -> float:
+        """Per worker, while stepping: the rate that does not depend on compile caching."""
+        return self.robot_ticks / self.sim_seconds if self.sim_seconds > 0 else 0.0
 
 
 def pending(tasks: list[Task], store: Store, retry_failed: bool) -> tuple[list[Task], int]:
@@ -69,6 +76,9 @@ class _Progress:
 
 def _store_result(store: Store, task: Task, sweep: str, out: dict, stats: SweepStats) -> None:
     doc = task.to_dict()
+    first = out["results"][0]
+    stats.setup_seconds += first.get("setup_seconds") or 0.0
+    stats.sim_seconds += first.get("run_seconds") or 0.0
     for result in out["results"]:
         store.put(result_row(doc, sweep, result, out["versions"]))
         if result["status"] == "ok":

@@ -36,18 +36,21 @@ def _beta_cf(a: float, b: float, x: float) -> float:
     raise ArithmeticError(f"incomplete beta continued fraction did not converge (a={a}, b={b}, x={x})")
 
 
-def betainc(a: float, b: float, x: float) -> float:
-    """The regularized incomplete beta function I_x(a, b) for a, b > 0 and 0 <= x <= 1."""
+def betainc(a: float, b: float, x: float, y: float | None = None) -> float:
+    """The regularized incomplete beta function I_x(a, b) for a, b > 0 and 0 <= x <= 1.
+
+    `y` = 1 - x may be passed when the caller knows it more precisely than 1.0 - x (x near 1)."""
     if not (a > 0 and b > 0):
         raise ValueError(f"betainc needs a, b > 0, got {a}, {b}")
     if not 0.0 <= x <= 1.0:
         raise ValueError(f"betainc needs 0 <= x <= 1, got {x}")
-    if x == 0.0 or x == 1.0:
-        return x
-    log_front = (math.lgamma(a + b) - math.lgamma(a) - math.lgamma(b) + a * math.log(x) + b * math.log1p(-x))
+    y = 1.0 - x if y is None else y
+    if x == 0.0 or y == 0.0:
+        return 0.0 if x == 0.0 else 1.0
+    log_front = math.lgamma(a + b) - math.lgamma(a) - math.lgamma(b) + a * math.log(x) + b * math.log(y)
     if x < (a + 1.0) / (a + b + 2.0):
         return math.exp(log_front) * _beta_cf(a, b, x) / a
-    return 1.0 - math.exp(log_front) * _beta_cf(b, a, 1.0 - x) / b
+    return 1.0 - math.exp(log_front) * _beta_cf(b, a, y) / b
 
 
 def t_cdf(t: float, df: float) -> float:
@@ -56,7 +59,9 @@ def t_cdf(t: float, df: float) -> float:
         raise ValueError(f"t distribution needs df > 0, got {df}")
     if math.isinf(t):
         return 1.0 if t > 0 else 0.0
-    tail = 0.5 * betainc(df / 2.0, 0.5, df / (df + t * t))
+    # Both arguments of I computed directly, so neither t -> 0 nor |t| -> inf loses digits to 1 - x.
+    tt = t * t
+    tail = 0.5 * betainc(df / 2.0, 0.5, df / (df + tt), tt / (df + tt))
     return 1.0 - tail if t > 0 else tail
 
 

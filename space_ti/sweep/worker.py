@@ -7,6 +7,7 @@ the sweep goes on.
 
 from __future__ import annotations
 
+import os
 import platform
 import signal
 import time
@@ -15,12 +16,28 @@ import traceback
 ERROR_CHARS = 4000
 
 
+def _die_with_parent() -> None:
+    """Linux: SIGKILL this worker when the driver dies, so a killed sweep leaves no orphans computing
+    results nobody will store."""
+    try:
+        import ctypes
+
+        libc = ctypes.CDLL("libc.so.6", use_errno=True)
+    except OSError:  # not Linux/glibc: orphans finish their task and exit when the queue closes
+        return
+    PR_SET_PDEATHSIG = 1
+    libc.prctl(PR_SET_PDEATHSIG, signal.SIGKILL)
+    if os.getppid() == 1:  # the driver died before prctl took effect
+        os._exit(1)
+
+
 def init_worker() -> None:
     """Process-pool initializer: one Taichi CPU thread per worker (the pool supplies the parallelism), and
     Ctrl-C left to the driver, which stops the pool itself."""
     from space_ti import runtime
 
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    _die_with_parent()
     runtime.init(1)
 
 

@@ -1,0 +1,225 @@
+"""Sweeps: presets, resumability under SIGKILL, batched = unbatched, failures, the Dask executor."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import sqlite3
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from space_ti.errors import SpaceError
+from space_ti.sweep.db import decode_curve
+from space_ti.sweep.preset import expand, load_preset, parse_where, run_key
+
+MAPS = Path(__file__).resolve().parents[2] / "shared" / "maps"
+METRICS = ("t_cov", "censored", "ticks", "coverage", "contact_rate", "wall_contact_rate", "contacts", "wall_contacts",
+           "path_length", "path_per_area")
+
+# Runs of the tiny presets below take a second or two once their kernels are compiled (and cached).
+TINY = """
+maps = ["procedural:1"]
+methods = {methods}
+robots = {robots}
+seeds = {seeds}
+batch_seeds = {batch}
+[sim]
+coverage_target = 0.3
+max_time = 120.0
+"""
+
+
+def cli(*args, timeout=900, **kw) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-m", "space_ti.cli", *map(str, args)], capture_output=True, text=True,
+                          timeout=timeout, **kw)
+
+
+def tiny(tmp_path: Path, name: str, methods=("space",), robots=(16,), seeds=2, batch=2) -> Path:
+    path = tmp_path / f"{name}.toml"
+    path.write_text(TINY.format(methods=json.dumps(list(methods)), robots=list(robots), seeds=seeds, batch=batch))
+    return path
+
+
+def rows(db: Path) -> dict[str, dict]:
+    con = sqlite3.connect(db)
+    con.row_factory = sqlite3.Row
+    try:
+        return {r["key"]: dict(r) for r in con.execute("SELECT * FROM runs")}
+    finally:
+        con.close()
+
+
+# ---------------------------------------------------------------------------------------------- presets
+def test_unknown_keys_are_errors_naming_the_key(tmp_path):
+    base = tiny(tmp_path, "ok").read_text()
+    for extra, key in (("colour = 1\n", "colour"), ("[quick]\nmapz = []\n", "mapz")):
+        bad = tmp_path / f"bad-{key}.toml"
+        bad.write_text(extra + base)
+        with pytest.raises(SpaceError, match=key):
+            load_preset(str(bad))
+    bad = tmp_path / "bad-sim.toml"
+    bad.write_text(base + "wheel_sped = 0.3\n")
+    with pytest.raises(SpaceError, match="wheel_sped"):
+        load_preset(str(bad))
+
+
+def test_bad_preset_values_are_one_line_cli_errors(tmp_path):
+    bad = tmp_path / "bad.toml"
+    bad.write_text(tiny(tmp_path, "x").read_text().replace("seeds = 2", "seeds = 0"))
+    for args, needle in (((bad,), "seeds"), (("no-such-preset",), "unknown preset 'no-such-preset'"),
+                         ((tmp_path / "x.toml", "--where", "colour=red"), "--where")):
+        res = cli("sweep", *args, "--db", tmp_path / "r.sqlite")
+        assert res.returncode == 2, res.stderr
+        assert res.stderr.strip().startswith("space-ti: error:") and needle in res.stderr
+        assert len(res.stderr.strip().splitlines()) == 1, res.stderr
+    assert not (tmp_path / "r.sqlite").exists()
+
+
+def test_unregistered_method_fails_before_any_run(tmp_path):
+    preset = load_preset(str(tiny(tmp_path, "m", methods=("space", "teleport"))))
+    with pytest.raises(SpaceError, match="teleport"):
+        expand(preset, MAPS)
+    assert len(expand(preset, MAPS, parse_where(["method=space"]))) == 1
+
+
+def test_expansion_keys_and_where(tmp_path):
+    preset = load_preset(str(tiny(tmp_path, "k", methods=("frontier", "space"), robots=(8, 16), seeds=5, batch=2)))
+    tasks = expand(preset, MAPS)
+    # (map, N, method) order, seeds chunked by batch_seeds: 2 sizes x 2 methods x ceil(5 / 2) chunks.
+    assert [(t.robots, t.method, t.seeds) for t in tasks[:3]] == [(8, "frontier", [1, 2]), (8, "frontier", [3, 4]),
+                                                                 (8, "frontier", [5])]
+    keys = [r.key for t in tasks for r in t.runs]
+    assert len(keys) == len(set(keys)) == 20
+    picked = expand(preset, MAPS, parse_where(["N=16", "method=space", "seed=2,5"]))
+    assert [(t.robots, t.method, t.seeds) for t in picked] == [(16, "space", [2, 5])]
+    run = picked[0].runs[0]
+    assert run.key == run_key(picked[0].map_hash, "space", 16, 2, preset.config.to_dict())
+    changed = preset.config.replace(w_e=0.5).to_dict()
+    assert run_key(picked[0].map_hash, "space", 16, 2, changed) != run.key
+
+
+@pytest.mark.skipif(not MAPS.is_dir(), reason=f"real maps not found at {MAPS}")
+def test_paper_presets_select_the_declared_maps():
+    he, kth = load_preset("paper-houseexpo"), load_preset("paper-kth")
+    assert len(he.maps) == 16 and len(kth.maps) == 8
+    assert "kth/osu_gazebo_worlds/50010539.world" in kth.maps and kth.map_scale == 0.5
+    for p in (he, kth):
+        assert p.methods == ("frontier", "mmpf", "alloc", "lane", "space", "random")
+        assert p.robots == (16, 32, 64, 128, 256)
+        assert all((MAPS / m).is_file() for m in p.maps)
+        quick = load_preset(p.name, quick=True)
+        assert set(quick.maps) <= set(p.maps) and len(quick.seeds) == 2
+    assert he.seeds == tuple(range(1, 21)) and kth.seeds == tuple(range(1, 9))
+    assert len(load_preset("paper-houseexpo", all_maps=True).map_globs) == 2
+
+
+# ---------------------------------------------------------------------------------------------- sweeping
+@pytest.fixture(scope="module")
+def smoke_db(tmp_path_factory):
+    """The smoke preset through the CLI, seeds batched into one simulation per (map, method, N)."""
+    db = tmp_path_factory.mktemp("smoke") / "batched.sqlite"
+    res = cli("sweep", "smoke", "--db", db, "--workers", "2")
+    assert res.returncode == 0, res.stderr
+    assert "4 runs done, 0 failed, 0 already stored" in res.stdout
+    return db
+
+
+def test_smoke_sweep_stores_every_run_once_and_resumes(smoke_db):
+    got = rows(smoke_db)
+    assert len(got) == 4
+    assert {(r["method"], r["robots"], r["seed"], r["status"]) for r in got.values()} == {
+        (m, 16, s, "ok") for m in ("frontier", "space") for s in (1, 2)}
+    for r in got.values():
+        assert r["batch_size"] == 2 and json.loads(r["versions"])["taichi"]
+        curve = decode_curve(r["coverage_curve"])
+        assert len(curve) == r["ticks"] + 1 and curve[-1] == pytest.approx(r["coverage"], abs=1e-6)
+        assert r["coverage"] >= 0.3 and not r["censored"]
+    again = cli("sweep", "smoke", "--db", smoke_db, "--workers", "2")
+    assert again.returncode == 0 and "0 runs done, 0 failed, 4 already stored" in again.stdout
+    assert rows(smoke_db) == got
+
+
+def test_batched_and_unbatched_runs_are_identical(smoke_db, tmp_path):
+    single = tmp_path / "single.sqlite"
+    res = cli("sweep", "smoke", "--db", single, "--workers", "2", "--batch-seeds", "1")
+    assert res.returncode == 0, res.stderr
+    a, b = rows(smoke_db), rows(single)
+    assert set(a) == set(b)
+    for key in a:
+        assert b[key]["batch_size"] == 1
+        assert {m: a[key][m] for m in METRICS} == {m: b[key][m] for m in METRICS}
+        assert a[key]["coverage_curve"] == b[key]["coverage_curve"]
+
+
+def test_sigkill_mid_sweep_then_resume_loses_and_duplicates_nothing(tmp_path):
+    # Same kernel shapes as the unbatched smoke runs (N = 16, one seed per simulation): cached compiles.
+    preset = tiny(tmp_path, "kill", robots=(16,), seeds=8, batch=1)
+    db = tmp_path / "kill.sqlite"
+    cmd = [sys.executable, "-m", "space_ti.cli", "sweep", str(preset), "--db", str(db), "--workers", "1", "--quiet"]
+    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
+    stored = 0
+    try:
+        deadline = time.monotonic() + 900
+        while time.monotonic() < deadline and proc.poll() is None:
+            if db.exists():
+                con = sqlite3.connect(f"file:{db}?mode=ro", uri=True, timeout=5)
+                try:
+                    stored = con.execute("SELECT COUNT(*) FROM runs").fetchone()[0]
+                except sqlite3.OperationalError:  # schema not created yet
+                    stored = 0
+                finally:
+                    con.close()
+                if stored >= 1:
+                    break
+            time.sleep(0.05)
+    finally:
+        os.killpg(proc.pid, signal.SIGKILL)
+        proc.wait()
+    assert 1 <= stored < 8, f"the kill did not land mid-sweep ({stored} runs stored)"
+    res = cli("sweep", preset, "--db", db, "--workers", "1")
+    assert res.returncode == 0, res.stderr
+    con = sqlite3.connect(db)
+    try:
+        assert con.execute("PRAGMA integrity_check").fetchone()[0] == "ok"
+        keys = [k for (k,) in con.execute("SELECT key FROM runs WHERE status = 'ok'")]
+        assert con.execute("SELECT COUNT(*) FROM runs").fetchone()[0] == 8
+    finally:
+        con.close()
+    expected = {r.key for t in expand(load_preset(str(preset)), MAPS) for r in t.runs}
+    assert sorted(keys) == sorted(expected)
+
+
+def test_failing_run_is_stored_and_retried_on_request(tmp_path):
+    # 20000 robots do not fit in the procedural building: the worker raises before any kernel compiles.
+    preset = tiny(tmp_path, "fail", robots=(20000,), seeds=1, batch=1)
+    db = tmp_path / "fail.sqlite"
+    res = cli("sweep", preset, "--db", db, "--workers", "1", "--quiet")
+    assert res.returncode == 1 and "0 runs done, 1 failed" in res.stdout
+    (row,) = rows(db).values()
+    assert row["status"] == "failed" and "do not fit" in row["error"] and row["contact_rate"] is None
+    again = cli("sweep", preset, "--db", db, "--workers", "1", "--quiet")
+    assert "0 runs done, 0 failed, 1 already stored" in again.stdout
+    retry = cli("sweep", preset, "--db", db, "--workers", "1", "--quiet", "--retry-failed")
+    assert "0 runs done, 1 failed, 0 already stored" in retry.stdout
+    assert len(rows(db)) == 1 and rows(db)[row["key"]]["finished_at"] >= row["finished_at"]
+
+
+def test_dask_executor_matches_local(smoke_db, tmp_path):
+    distributed = pytest.importorskip("dask.distributed", reason="Dask is the optional 'cluster' extra")
+    cluster = distributed.LocalCluster(n_workers=1, threads_per_worker=1, processes=True, dashboard_address=None)
+    try:
+        db = tmp_path / "dask.sqlite"
+        res = cli("sweep", "smoke", "--db", db, "--executor", "dask", "--scheduler", cluster.scheduler_address,
+                  "--quiet")
+        assert res.returncode == 0, res.stderr
+    finally:
+        cluster.close()
+    a, b = rows(smoke_db), rows(db)
+    assert set(a) == set(b)
+    for key in a:
+        assert {m: a[key][m] for m in METRICS} == {m: b[key][m] for m in METRICS}
