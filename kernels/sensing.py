@@ -29,35 +29,40 @@ def refresh_visibility(st: ti.template(), b: ti.i32, i: ti.i32, c0: ti.i32):
     A cell is visible when its parent on the line to the centre is visible and free; a diagonal step is also
     blocked when both cells beside it are walls, so rays do not slip between two walls touching at a corner.
     """
+    # Each disk entry and grid cell is loaded once and `covered` is summed locally: in the fused tick the
+    # optimiser does not merge repeated accesses by itself.
     W = st.width
     cy = c0 // W
     cx = c0 - cy * W
     n = 0
+    added = 0
     for k in range(st.disk_size):
         p = st.disk[k, 4]
+        dy = st.disk[k, 0]
+        dx = st.disk[k, 1]
         seen = 1
         if p >= 0:
             seen = ti.cast(st.scratch[b, p], ti.i32)
-            dy = st.disk[k, 0]
-            dx = st.disk[k, 1]
-            pdy = st.disk[k, 2]
-            pdx = st.disk[k, 3]
-            if seen == 1 and dy != pdy and dx != pdx:
-                if st.occ[(cy + pdy) * W + cx + dx] == 1 and st.occ[(cy + dy) * W + cx + pdx] == 1:
-                    seen = 0
+            if seen == 1:
+                pdy = st.disk[k, 2]
+                pdx = st.disk[k, 3]
+                if dy != pdy and dx != pdx:
+                    if st.occ[(cy + pdy) * W + cx + dx] == 1 and st.occ[(cy + dy) * W + cx + pdx] == 1:
+                        seen = 0
         transparent = 0
         if seen == 1:
-            c = (cy + st.disk[k, 0]) * W + cx + st.disk[k, 1]
+            c = (cy + dy) * W + cx + dx
             wall = st.occ[c]
             if st.known[b, c] == UNKNOWN:
                 st.known[b, c] = ti.cast(OBSTACLE if wall == 1 else FREE, ti.i8)
                 if st.reach[c] == 1:
-                    st.covered[b] += 1
+                    added += 1
             if wall == 0:
                 transparent = 1
                 st.vis_list[b, i, n] = c
                 n += 1
         st.scratch[b, k] = ti.cast(transparent, ti.u8)
+    st.covered[b] += added
     st.vis_n[b, i] = n
     st.vis_cell[b, i] = c0
 
