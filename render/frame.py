@@ -239,6 +239,7 @@ class Picture:
     headings: np.ndarray | None = None
     robot_radius: float = 0.085
     density: np.ndarray | None = None  # trajectory ink per output pixel (see `render.trails`)
+    ink_per_pass: float = 0.4
     overlay: str | None = None
     overlay_values: np.ndarray | None = None
     tick: int | None = None
@@ -256,7 +257,7 @@ def compose(p: Picture, px_per_cell: float) -> np.ndarray:
         lo, hi = blend_overlay(img, p.overlay_values, mask, p.overlay)
         draw_legend(img, p.overlay, lo, hi)
     if p.density is not None:
-        img = ink(img, p.density)
+        img = ink(img, p.density, p.ink_per_pass)
     if p.positions is not None and len(p.positions):
         xy = to_pixels(p.positions, p.cell, px_per_cell, H)
         draw_robots(img, xy, p.headings, p.robot_radius * px_per_cell / p.cell)

@@ -19,6 +19,8 @@ from space_ti.io import atomic_path
 from space_ti.render.frame import FREE, TEXT, Picture, compose, length_label, nice_length
 from space_ti.render.trails import add_paths
 
+MIN_PER_PASS, MAX_PER_PASS = 0.03, 0.4
+
 # How the paper names the methods in its figures.
 DISPLAY = {"frontier": "Frontier", "mmpf": "MMPF", "alloc": "Alloc", "lane": "Flow", "flow": "Flow",
            "random": "Random", "space": "SPACE"}
@@ -81,22 +83,34 @@ def run_methods(plan, methods: list[str], robots: int, ticks: list[int], seed: i
     return runs
 
 
+def ink_per_pass(densities: list[np.ndarray]) -> float:
+    """One line's opacity, shared by every panel so they compare: the busiest pixels of the figure
+    (98th percentile of inked ones) reach 90 % ink, and a lone path stays visible."""
+    inked = np.concatenate([d[d > 0.05] for d in densities]) if densities else np.zeros(0)
+    if inked.size == 0:
+        return MAX_PER_PASS
+    busy = float(np.percentile(inked, 98))
+    return float(np.clip(1 - 0.1 ** (1 / max(busy, 1e-6)), MIN_PER_PASS, MAX_PER_PASS))
+
+
 def panel_images(runs: list[MethodRun], plan, px_per_cell: float, robot_radius: float) -> list[list[np.ndarray]]:
     """rows x columns RGB panels, all the same size."""
     H, W = plan.occ.shape
     shape = (max(1, int(round(H * px_per_cell))), max(1, int(round(W * px_per_cell))))
-    grid = []
+    densities = []
     for run in runs:
         density = np.zeros(shape, np.float32)
         row, prev = [], 0
-        for t, known in zip(run.ticks, run.known):
+        for t in run.ticks:
             add_paths(density, run.poses[prev: t + 1], plan.cell, px_per_cell)
             prev = t
-            row.append(compose(Picture(plan.occ, plan.cell, known=known, positions=run.poses[t, :, :2],
-                                       robot_radius=robot_radius, density=density, scale_bar=False),
-                               px_per_cell))
-        grid.append(row)
-    return grid
+            row.append(density.copy())
+        densities.append(row)
+    per_pass = ink_per_pass([row[-1] for row in densities])
+    return [[compose(Picture(plan.occ, plan.cell, known=known, positions=run.poses[t], robot_radius=robot_radius,
+                             density=d, ink_per_pass=per_pass, scale_bar=False), px_per_cell)
+             for t, known, d in zip(run.ticks, run.known, row)]
+            for run, row in zip(runs, densities)]
 
 
 @dataclass(frozen=True)
