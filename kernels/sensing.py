@@ -23,11 +23,23 @@ def density_cell_of(st: ti.template(), p) -> ti.i32:
 
 
 @ti.func
+def through(st: ti.template(), b: ti.i32, p: ti.i32, dy: ti.i32, dx: ti.i32, pdy: ti.i32, pdx: ti.i32,
+            cy: ti.i32, cx: ti.i32) -> ti.i32:
+    """Whether offset (dy, dx) is seen through parent p at (pdy, pdx): the parent is visible and free, and
+    a diagonal step does not slip between two walls touching at a corner."""
+    seen = ti.cast(st.scratch[b, p], ti.i32)
+    if seen == 1 and dy != pdy and dx != pdx:
+        W = st.width
+        if st.occ[(cy + pdy) * W + cx + dx] == 1 and st.occ[(cy + dy) * W + cx + pdx] == 1:
+            seen = 0
+    return seen
+
+
+@ti.func
 def refresh_visibility(st: ti.template(), b: ti.i32, i: ti.i32, c0: ti.i32):
     """Walk the visibility tree of the sensing disk from cell c0: reveal what is visible, list the free cells.
 
-    A cell is visible when its parent on the line to the centre is visible and free; a diagonal step is also
-    blocked when both cells beside it are walls, so rays do not slip between two walls touching at a corner.
+    A cell is visible when one of its (at most two) parents on the line to the centre is visible and free.
     """
     # Each disk entry and grid cell is loaded once and `covered` is summed locally: in the fused tick the
     # optimiser does not merge repeated accesses by itself.
@@ -37,18 +49,13 @@ def refresh_visibility(st: ti.template(), b: ti.i32, i: ti.i32, c0: ti.i32):
     n = 0
     added = 0
     for k in range(st.disk_size):
-        p = st.disk[k, 4]
         dy = st.disk[k, 0]
         dx = st.disk[k, 1]
         seen = 1
-        if p >= 0:
-            seen = ti.cast(st.scratch[b, p], ti.i32)
-            if seen == 1:
-                pdy = st.disk[k, 2]
-                pdx = st.disk[k, 3]
-                if dy != pdy and dx != pdx:
-                    if st.occ[(cy + pdy) * W + cx + dx] == 1 and st.occ[(cy + dy) * W + cx + pdx] == 1:
-                        seen = 0
+        if st.disk[k, 4] >= 0:
+            seen = through(st, b, st.disk[k, 4], dy, dx, st.disk[k, 2], st.disk[k, 3], cy, cx)
+            if seen == 0 and st.disk[k, 7] >= 0:
+                seen = through(st, b, st.disk[k, 7], dy, dx, st.disk[k, 5], st.disk[k, 6], cy, cx)
         transparent = 0
         if seen == 1:
             c = (cy + dy) * W + cx + dx

@@ -8,6 +8,8 @@ constants fixed for the life of a state live in `consts`.
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 import taichi as ti
 
@@ -26,14 +28,19 @@ NUM_CONSTS = 14
 
 POW_TABLE = 1 << 14  # gamma^k is looked up for k below this, computed beyond it
 PROX_RAYS = 24  # the foot-bot's ring of proximity sensors
-COLLISION_SWEEPS = 12
+COLLISION_SWEEPS = 64  # an upper bound: a sweep that leaves no overlap above tolerance ends the loop
 
 
+@functools.lru_cache(maxsize=8)
 def sensing_disk(radius_cells: float) -> np.ndarray:
-    """Offsets of the sensing disk as rows (dy, dx, parent_dy, parent_dx, parent_index).
+    """Offsets of the sensing disk as rows (dy, dx, parent_dy, parent_dx, parent, second_dy, second_dx,
+    second), a visibility tree: line of sight costs one pass over the disk.
 
-    Ordered so that every offset comes after its parent, the previous cell on the digital line from the
-    centre; line of sight then costs one pass over the disk (a visibility tree).
+    Rows are ordered so that parents, one Chebyshev step closer to the centre, come first. The parent is
+    the candidate whose whole chain back to the centre strays least from the straight line to the offset;
+    the second parent (or -1) is another candidate within one cell of that line. A cell is visible through
+    either, so a digital line's wobble hides almost nothing, and nothing is seen through a wall, since a
+    wall is never a parent.
     """
     r = int(np.floor(radius_cells))
     ys, xs = np.mgrid[-r:r + 1, -r:r + 1]
@@ -42,13 +49,30 @@ def sensing_disk(radius_cells: float) -> np.ndarray:
     steps = np.maximum(np.abs(dy), np.abs(dx))
     order = np.lexsort((dx, dy, dy * dy + dx * dx, steps))
     dy, dx, steps = dy[order], dx[order], steps[order]
-    with np.errstate(invalid="ignore", divide="ignore"):
-        frac = np.where(steps > 0, (steps - 1) / np.maximum(steps, 1), 0.0)
-    pdy = np.round(dy * frac + 1e-9 * np.sign(dy)).astype(np.int64)
-    pdx = np.round(dx * frac + 1e-9 * np.sign(dx)).astype(np.int64)
     index = {(int(a), int(b)): k for k, (a, b) in enumerate(zip(dy, dx))}
-    parent = np.array([-1 if s == 0 else index[(int(a), int(b))] for a, b, s in zip(pdy, pdx, steps)])
-    return np.stack([dy, dx, pdy, pdx, parent], axis=1).astype(np.int32)
+    chains: list[np.ndarray] = [np.zeros((0, 2))]
+    rows = [(0, 0, 0, 0, -1, 0, 0, -1)]
+    for k in range(1, len(dy)):
+        y, x, n = int(dy[k]), int(dx[k]), int(steps[k])
+        norm = np.hypot(y, x)
+        ranked = []
+        for py in (y - 1, y, y + 1):
+            for px in (x - 1, x, x + 1):
+                j = index.get((py, px))
+                if j is None or max(abs(py), abs(px)) != n - 1:
+                    continue
+                chain = np.vstack([chains[j], [(py, px)]])
+                stray = np.abs(chain[:, 0] * x - chain[:, 1] * y) / norm
+                ranked.append(((round(float(stray.max()), 9), round(float(stray[-1]), 9), py, px), j, chain))
+        ranked.sort(key=lambda item: item[0])
+        (_, j, chain), others = ranked[0], ranked[1:]
+        chains.append(chain)
+        near = [o for o in others if o[0][1] < 1.0]
+        q = near[0][1] if near else -1
+        rows.append((y, x, int(dy[j]), int(dx[j]), j, int(dy[q]) if near else 0, int(dx[q]) if near else 0, q))
+    table = np.array(rows, dtype=np.int32)
+    table.flags.writeable = False  # shared by every caller through the cache
+    return table
 
 
 @ti.data_oriented
@@ -81,7 +105,7 @@ class SwarmState:
         self.cspace = place(ti.u8, (H * W,))
         self.reach = place(ti.u8, (H * W,))
         self.density_free = place(ti.u8, (Hd * Wd,))
-        self.disk = place(ti.i32, (K, 5))
+        self.disk = place(ti.i32, (K, 8))
         self.consts = place(ti.f32, (NUM_CONSTS,))
         # Per environment.
         self.seed = place(ti.i32, (B,))

@@ -36,7 +36,7 @@ class RefState:
     density_height: int
     density_width: int
     density_cell: float
-    disk: np.ndarray     # sensing_disk rows (dy, dx, pdy, pdx, parent)
+    disk: np.ndarray     # sensing_disk rows (dy, dx, pdy, pdx, parent, qdy, qdx, second parent)
     cell: float
     radius: float
     dt: float
@@ -123,10 +123,11 @@ def density_cell_of(s: RefState, pos: np.ndarray) -> np.ndarray:
 def visibility(occ: np.ndarray, width: int, disk: np.ndarray, centres: np.ndarray):
     """Line of sight from each centre cell over the disk: (cells, seen) arrays of shape (M, K).
 
-    A disk cell is seen when its parent is seen and free, and a diagonal step is not squeezed between two
-    walls. Parents lie on the previous ring (max(|dy|, |dx|) one less), so rings are processed in order.
+    A disk cell is seen through either of its parents that is seen and free, unless that diagonal step is
+    squeezed between two walls. Parents lie on the previous ring (max(|dy|, |dx|) one less), so rings are
+    processed in order.
     """
-    dy, dx, pdy, pdx, parent = (disk[:, k].astype(np.int64) for k in range(5))
+    dy, dx = disk[:, 0].astype(np.int64), disk[:, 1].astype(np.int64)
     height = len(occ) // width
     cy, cx = (centres // width)[:, None], (centres % width)[:, None]
     # Disk cells beyond the map are never seen (the map's wall border hides them); index them safely.
@@ -135,14 +136,19 @@ def visibility(occ: np.ndarray, width: int, disk: np.ndarray, centres: np.ndarra
     seen = np.zeros(cells.shape, bool)
     ring = np.maximum(np.abs(dy), np.abs(dx))
     seen[:, ring == 0] = True
+
+    def through(k, col):
+        p = disk[k, col].astype(np.int64)
+        pdy, pdx = disk[k, col - 2].astype(np.int64), disk[k, col - 1].astype(np.int64)
+        ok = (p >= 0) & seen[:, np.maximum(p, 0)] & (occ[cells[:, np.maximum(p, 0)]] == 0)
+        diag = (dy[k] != pdy) & (dx[k] != pdx)
+        side_a = occ[np.clip((cy + pdy) * width + cx + dx[k], 0, len(occ) - 1)] == 1
+        side_b = occ[np.clip((cy + dy[k]) * width + cx + pdx, 0, len(occ) - 1)] == 1
+        return ok & ~(diag & side_a & side_b)
+
     for r in range(1, int(ring.max()) + 1):
         k = np.nonzero(ring == r)[0]
-        p = parent[k]
-        ok = seen[:, p] & (occ[cells[:, p]] == 0)
-        diag = (dy[k] != pdy[k]) & (dx[k] != pdx[k])
-        side_a = occ[np.clip((cy + pdy[k]) * width + cx + dx[k], 0, len(occ) - 1)] == 1
-        side_b = occ[np.clip((cy + dy[k]) * width + cx + pdx[k], 0, len(occ) - 1)] == 1
-        seen[:, k] = ok & ~(diag & side_a & side_b) & inside[:, k]
+        seen[:, k] = (through(k, 4) | through(k, 7)) & inside[:, k]
     return cells, seen
 
 
