@@ -1,0 +1,259 @@
+"""MinPos frontier allocation (Bautin et al. 2012) added to the field.
+
+Every T_f ticks, right after the D_f wavefront:
+1. frontier cells (D_f = 0) are grouped into clusters, the 8-connected components of frontier cells;
+2. the `alloc_clusters` largest are kept (ties: the one met first in row-major order) and every smaller
+   one is merged into the kept cluster nearest to it by path, through one multi-source wavefront labelled
+   by kept cluster; a small cluster no kept one can reach is dropped (D_f still covers it);
+3. each kept cluster gets its own wavefront distance field over known traversable cells;
+4. robot i ranks cluster f by the number of other robots strictly closer to f (path distance) and takes
+   the lowest rank, then its own smaller distance, then the lower cluster id.
+Between updates a robot descends its cluster's field, w_f unit(-grad D_cluster), in place of D_f; with no
+reachable cluster it falls back to D_f. The explore and density terms stay off (w_e = w_rho = 0).
+
+All of it runs inside the tick kernel, serially per environment like D_f itself: one environment's
+update costs (1 + K) wavefronts over the known map plus an N^2 K rank count.
+"""
+
+import numpy as np
+import taichi as ti
+
+from space_ti.config import SimConfig
+from space_ti.errors import SpaceError
+from space_ti.kernels.control import field_guidance, unit
+from space_ti.kernels.frontier import traversable
+from space_ti.kernels.sensing import cell_of
+from space_ti.kernels.state import FAR, P_WF
+from space_ti.methods.base import Method
+
+# Distance fields allocated per environment: as many as `alloc_clusters` may ask for, which then picks how
+# many are used, so its value can change between runs (the state pool keys on shape, not configuration).
+MAX_CLUSTERS = int(SimConfig.__dataclass_fields__["alloc_clusters"].metadata["hi"])
+# Bytes per map cell per environment: K_MAX distance fields, the cluster labels and the queue.
+BYTES_PER_CELL = 4 * (MAX_CLUSTERS + 2)
+
+_NEIGHBOURS8 = ((1, 0), (-1, 0), (0, 1), (0, -1), (1, 1), (-1, 1), (1, -1), (-1, -1))
+
+
+@ti.data_oriented
+class Alloc(Method):
+    name = "alloc"
+    description = "MinPos allocation: descend the distance field of the frontier cluster where the robot ranks best"
+    parameters = ("w_f", "alloc_clusters")
+    uses = (P_WF,)
+
+    def __init__(self, state):
+        from space_ti.simulation import MAX_GRID_BYTES
+
+        super().__init__(state)
+        B, N, HW = state.envs, state.robots, state.height * state.width
+        need = B * HW * BYTES_PER_CELL
+        if need > MAX_GRID_BYTES:
+            raise SpaceError(f"alloc: {HW} cells x {B} environments needs {need / 2**30:.1f} GiB of cluster "
+                             f"fields, more than the {MAX_GRID_BYTES / 2**30:.0f} GiB limit")
+        fb = ti.FieldsBuilder()
+
+        def place(shape):
+            f = ti.field(ti.i32)
+            fb.dense(ti.axes(*range(len(shape))), shape).place(f)
+            return f
+
+        self.kmax = place((B,))  # clusters allowed, from the configuration
+        self.count = place((B,))  # clusters kept at the last update
+        self.label = place((B, HW))  # a frontier cell's component (its first cell), then its kept cluster
+        self.queue = place((B, HW))
+        self.cdist = place((B, MAX_CLUSTERS, HW))
+        self.top_size = place((B, MAX_CLUSTERS))
+        self.top_seed = place((B, MAX_CLUSTERS))
+        self.rdist = place((B, N, MAX_CLUSTERS))  # robot i's path distance to cluster k
+        self.assign = place((B, N))
+        self._tree = fb.finalize()
+
+    def destroy(self) -> None:
+        self._tree.destroy()
+
+    def reset(self, config: SimConfig, seeds: list) -> None:
+        self.kmax.fill(int(config.alloc_clusters))
+        self.count.fill(0)
+        self.assign.fill(-1)
+
+    # ------------------------------------------------------------------------------------------ views
+    def assignment(self, env: int = 0):
+        """(N,) cluster index of each robot as of the last update; -1 where it follows D_f."""
+        return self.assign.to_numpy()[env]
+
+    def clusters(self, env: int = 0):
+        """(H*W,) the kept cluster whose wavefront reached each known traversable cell first at the last
+        update (-1: none), the partition of the known map the merge used; reshape to the map to draw it."""
+        return self.label.to_numpy()[env]
+
+    def cluster_distance(self, env: int = 0):
+        """(count, H*W) path distance in cells to each kept cluster; -1 where it cannot be reached."""
+        k = int(self.count.to_numpy()[env])
+        d = self.cdist.to_numpy()[env, :k]
+        return np.where(d >= FAR, -1, d)
+
+    # ------------------------------------------------------------------------------------------ kernels
+    @ti.func
+    def update_fields(self, st: ti.template(), b: ti.i32, t: ti.i32):
+        m = self.cluster_frontier(st, b)
+        self.merge_small(st, b, m)
+        for k in range(m):
+            self.cluster_bfs(st, b, k)
+        self.allocate(st, b, m)
+
+    @ti.func
+    def cluster_frontier(self, st: ti.template(), b: ti.i32) -> ti.i32:
+        """Label 8-connected components of frontier cells by their first cell; keep the kmax largest."""
+        W = st.width
+        kmax = self.kmax[b]
+        for k in range(MAX_CLUSTERS):
+            self.top_size[b, k] = 0
+            self.top_seed[b, k] = -1
+        for c in range(st.width * st.height):
+            self.label[b, c] = -1
+        for c in range(st.width * st.height):
+            if st.dist[b, c] == 0 and self.label[b, c] == -1:
+                self.label[b, c] = c
+                self.queue[b, 0] = c
+                head, tail = 0, 1
+                while head < tail:
+                    x = self.queue[b, head]
+                    head += 1
+                    for k in ti.static(range(8)):
+                        n = x + ti.static(_NEIGHBOURS8[k][0]) + ti.static(_NEIGHBOURS8[k][1]) * W
+                        if st.dist[b, n] == 0 and self.label[b, n] == -1:
+                            self.label[b, n] = c
+                            self.queue[b, tail] = n
+                            tail += 1
+                # Insertion into the sorted top list; a later component of equal size stays behind.
+                if tail > self.top_size[b, kmax - 1]:
+                    j = kmax - 1
+                    while j > 0:
+                        if self.top_size[b, j - 1] >= tail:
+                            break
+                        self.top_size[b, j] = self.top_size[b, j - 1]
+                        self.top_seed[b, j] = self.top_seed[b, j - 1]
+                        j -= 1
+                    self.top_size[b, j] = tail
+                    self.top_seed[b, j] = c
+        m = 0
+        for k in range(kmax):
+            if self.top_size[b, k] > 0:
+                m += 1
+        self.count[b] = m
+        return m
+
+    @ti.func
+    def merge_small(self, st: ti.template(), b: ti.i32, m: ti.i32):
+        """Relabel every traversable cell by its nearest kept cluster (one multi-source wavefront), so the
+        frontier cells of dropped components join the kept cluster that reaches them first."""
+        W = st.width
+        tail = 0
+        for c in range(st.width * st.height):
+            own = -1
+            if st.dist[b, c] == 0:
+                for k in range(m):
+                    if self.top_seed[b, k] == self.label[b, c]:
+                        own = k
+            self.label[b, c] = own
+            if own >= 0:
+                self.queue[b, tail] = c
+                tail += 1
+        head = 0
+        while head < tail:
+            c = self.queue[b, head]
+            head += 1
+            for k in ti.static(range(4)):
+                n = c + ti.static((-1, 1, 0, 0)[k]) + ti.static((0, 0, -1, 1)[k]) * W
+                if self.label[b, n] == -1 and traversable(st, b, n) == 1:
+                    self.label[b, n] = self.label[b, c]
+                    self.queue[b, tail] = n
+                    tail += 1
+
+    @ti.func
+    def cluster_bfs(self, st: ti.template(), b: ti.i32, k: ti.i32):
+        """Wavefront distance from the frontier cells of cluster k, over known traversable cells."""
+        W = st.width
+        tail = 0
+        for c in range(st.width * st.height):
+            d = FAR
+            if st.dist[b, c] == 0 and self.label[b, c] == k:
+                d = 0
+                self.queue[b, tail] = c
+                tail += 1
+            self.cdist[b, k, c] = d
+        head = 0
+        while head < tail:
+            c = self.queue[b, head]
+            head += 1
+            nd = self.cdist[b, k, c] + 1
+            for q in ti.static(range(4)):
+                n = c + ti.static((-1, 1, 0, 0)[q]) + ti.static((0, 0, -1, 1)[q]) * W
+                if self.cdist[b, k, n] > nd and traversable(st, b, n) == 1:
+                    self.cdist[b, k, n] = nd
+                    self.queue[b, tail] = n
+                    tail += 1
+
+    @ti.func
+    def distance_at(self, st: ti.template(), b: ti.i32, k: ti.i32, c: ti.i32) -> ti.i32:
+        """Cluster k's distance at cell c; a cell on the rim by a wall, outside the wavefront's domain,
+        reads one more than its nearest neighbour (as distance_gradient does for D_f)."""
+        W = st.width
+        d = self.cdist[b, k, c]
+        if d >= FAR:
+            d = ti.min(ti.min(self.cdist[b, k, c + 1], self.cdist[b, k, c - 1]),
+                       ti.min(self.cdist[b, k, c + W], self.cdist[b, k, c - W]))
+            if d < FAR:
+                d += 1
+        return d
+
+    @ti.func
+    def allocate(self, st: ti.template(), b: ti.i32, m: ti.i32):
+        N = st.robots
+        for i in range(N):
+            c = cell_of(st, st.pos[b, i])
+            for k in range(m):
+                self.rdist[b, i, k] = self.distance_at(st, b, k, c)
+        for i in range(N):
+            best, best_rank, best_d = -1, N, FAR
+            for k in range(m):
+                d = self.rdist[b, i, k]
+                if d < FAR:
+                    rank = 0
+                    for j in range(N):
+                        if self.rdist[b, j, k] < d:
+                            rank += 1
+                    if rank < best_rank or (rank == best_rank and d < best_d):
+                        best, best_rank, best_d = k, rank, d
+            self.assign[b, i] = best
+
+    @ti.func
+    def cluster_gradient(self, st: ti.template(), b: ti.i32, k: ti.i32, c: ti.i32):
+        """Four-neighbour central difference of cluster k's field; unreachable neighbours read flat."""
+        W = st.width
+        d0 = self.distance_at(st, b, k, c)
+        g = ti.math.vec2(0.0, 0.0)
+        if d0 < FAR:
+            e, w = self.cdist[b, k, c + 1], self.cdist[b, k, c - 1]
+            n, s = self.cdist[b, k, c + W], self.cdist[b, k, c - W]
+            fe = ti.cast(e if e < FAR else d0, ti.f32)
+            fw = ti.cast(w if w < FAR else d0, ti.f32)
+            fn = ti.cast(n if n < FAR else d0, ti.f32)
+            fs = ti.cast(s if s < FAR else d0, ti.f32)
+            g = ti.math.vec2(fe - fw, fn - fs) * 0.5
+        return g, d0
+
+    @ti.func
+    def guidance(self, st: ti.template(), b: ti.i32, i: ti.i32, t: ti.i32) -> ti.math.vec2:
+        k = self.assign[b, i]
+        g = ti.math.vec2(0.0, 0.0)
+        follow = 0
+        if k >= 0:
+            grad, d0 = self.cluster_gradient(st, b, k, cell_of(st, st.pos[b, i]))
+            if d0 < FAR:
+                g = st.params[b, P_WF] * unit(-grad)
+                follow = 1
+        if follow == 0:
+            g = field_guidance(st, b, i, t)
+        return g
