@@ -123,11 +123,12 @@ def density_cell_of(s: RefState, pos: np.ndarray) -> np.ndarray:
 def visibility(occ: np.ndarray, width: int, disk: np.ndarray, centres: np.ndarray):
     """Line of sight from each centre cell over the disk: (cells, seen) arrays of shape (M, K).
 
-    A disk cell is seen through either of its parents that is seen and free, unless that diagonal step is
-    squeezed between two walls. Parents lie on the previous ring (max(|dy|, |dx|) one less), so rings are
-    processed in order.
+    A disk cell is seen through a parent (columns dy, dx, parent: 2-4, and the optional second parent 5-7)
+    when that parent is seen and free and a diagonal step is not squeezed between two walls. Parents lie
+    on the previous ring (max(|dy|, |dx|) one less), so rings are processed in order.
     """
     dy, dx = disk[:, 0].astype(np.int64), disk[:, 1].astype(np.int64)
+    parents = [disk[:, c: c + 3].astype(np.int64) for c in range(2, disk.shape[1] - 2, 3)]
     height = len(occ) // width
     cy, cx = (centres // width)[:, None], (centres % width)[:, None]
     # Disk cells beyond the map are never seen (the map's wall border hides them); index them safely.
@@ -137,18 +138,21 @@ def visibility(occ: np.ndarray, width: int, disk: np.ndarray, centres: np.ndarra
     ring = np.maximum(np.abs(dy), np.abs(dx))
     seen[:, ring == 0] = True
 
-    def through(k, col):
-        p = disk[k, col].astype(np.int64)
-        pdy, pdx = disk[k, col - 2].astype(np.int64), disk[k, col - 1].astype(np.int64)
-        ok = (p >= 0) & seen[:, np.maximum(p, 0)] & (occ[cells[:, np.maximum(p, 0)]] == 0)
-        diag = (dy[k] != pdy) & (dx[k] != pdx)
-        side_a = occ[np.clip((cy + pdy) * width + cx + dx[k], 0, len(occ) - 1)] == 1
-        side_b = occ[np.clip((cy + dy[k]) * width + cx + pdx, 0, len(occ) - 1)] == 1
-        return ok & ~(diag & side_a & side_b)
+    def wall(y, x):
+        return occ[np.clip(y * width + x, 0, len(occ) - 1)] == 1
 
     for r in range(1, int(ring.max()) + 1):
         k = np.nonzero(ring == r)[0]
-        seen[:, k] = (through(k, 4) | through(k, 7)) & inside[:, k]
+        through = np.zeros((len(centres), len(k)), bool)
+        for par in parents:
+            pdy, pdx, p = par[k, 0], par[k, 1], par[k, 2]
+            has = p >= 0
+            q = np.where(has, p, 0)
+            ok = has & seen[:, q] & (occ[cells[:, q]] == 0)
+            diag = (dy[k] != pdy) & (dx[k] != pdx)
+            squeezed = diag & wall(cy + pdy, cx + dx[k]) & wall(cy + dy[k], cx + pdx)
+            through |= ok & ~squeezed
+        seen[:, k] = through & inside[:, k]
     return cells, seen
 
 

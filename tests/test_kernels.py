@@ -154,15 +154,15 @@ def test_line_of_sight(grid, rng):
             for dx in (-1, 0, 1):
                 grown |= np.roll(np.roll(comp, dy, 0), dx, 1)
         assert not (seen & ~grown).any()
-        # Everything with a clear corridor is seen: the tree's digital lines stray more than a cell from
-        # the straight line (2.55 cells at a 20-cell radius), so the corridor is 3 cells wide on each side.
+        # Everything with a clear corridor is seen: a tree's chains cannot all be straight (they stray
+        # about a cell from the line), so the corridor is 3 cells wide on each side.
         for ty, tx in zip(*np.nonzero(in_disk)):
             if not seen[ty, tx] and supercover_clear(occ, y, x, ty, tx, width=3.0):
                 pytest.fail(f"cell ({ty}, {tx}) has a clear corridor from ({y}, {x}) but was not revealed")
 
 
-@pytest.mark.xfail(strict=True, reason="known: the visibility tree's chains stray up to 2.5 cells from the straight "
-                   "line at r = 12 cells, so about one in ten cells with a clear straight line stays hidden in clutter")
+@pytest.mark.xfail(strict=True, reason="known: the visibility tree's chains stray about a cell from the straight "
+                   "line, so in clutter about one in twenty cells with a clear straight line stays hidden")
 def test_every_cell_with_a_clear_straight_line_is_seen(grid):
     occ, st = grid
     y, x = 20, 14
@@ -303,9 +303,9 @@ def test_no_overlaps_after_dense_placement_and_a_tick_of_driving(room, rng):
         assert pair <= 0.002 + 1e-5 and wall <= 0.002 + 1e-5
 
 
-@pytest.mark.xfail(strict=True, reason="known: in a pack where every robot overlaps its neighbours by 0.03 m the "
-                   "12 Gauss-Seidel sweeps stop with about 0.006 m left, above the 0.002 m tolerance")
 def test_no_overlaps_in_a_jammed_pack(room, rng):
+    """Every robot overlapping its lattice neighbours by 0.034 m: a jam at a door. Twelve sweeps left
+    0.006 m here; the sweep bound must be high enough for the tolerance to end the loop."""
     occ, st = room
     lattice = np.stack(np.meshgrid(np.arange(10), np.arange(6)), -1).reshape(-1, 2)
     pos = 0.4 + lattice * 2 * RADIUS * 0.8 + rng.normal(0, 0.01, (60, 2))
