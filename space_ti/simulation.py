@@ -5,6 +5,7 @@ boundary), owns a `SwarmState`, and orchestrates the fused tick kernel; kernels 
 from __future__ import annotations
 
 import math
+import os
 import weakref
 from dataclasses import dataclass
 
@@ -17,9 +18,27 @@ from space_ti.maps import cspace_mask, place_robots, reachable_mask, start_point
 from space_ti.methods import method_class
 from space_ti.scenes import Scene
 
-# Cells a map may have before we refuse it, and the bytes each cell costs per environment.
-MAX_GRID_BYTES = 8 << 30
-BYTES_PER_CELL = 1 + 4 + 4 + 4 + 4 + 4 + 4
+# Bytes per grid cell and environment: known, phi value and stamp, D_f, BFS queue.
+BYTES_PER_CELL = 1 + 4 + 4 + 4 + 4
+BYTES_PER_TICK = 4 * 4  # the four per-tick curves
+
+
+def memory_limit() -> int:
+    """Field memory a simulation may ask for: 60% of physical memory, or of the address-space limit."""
+    import resource
+
+    total = os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES")
+    soft, _ = resource.getrlimit(resource.RLIMIT_AS)
+    if soft != resource.RLIM_INFINITY:
+        total = min(total, soft)
+    return int(0.6 * total)
+
+
+def field_bytes(B: int, N: int, cells: int, disk: int, ticks: int, record_chunk: int) -> int:
+    from space_ti.kernels.state import POW_TABLE
+
+    return (B * cells * BYTES_PER_CELL + B * (ticks + 1) * BYTES_PER_TICK + B * N * disk * 4
+            + B * max(1, record_chunk) * N * 12 + B * 2 * POW_TABLE * 4)
 
 
 @dataclass(frozen=True)
@@ -104,21 +123,22 @@ class Simulation:
             raise SpaceError(f"{plan.name}: map has {plan.cell} m cells but cell_size is {cfg.cell_size} m")
         H, W = plan.occ.shape
         B, N = len(self.seeds), scene.robots
-        need = H * W * B * BYTES_PER_CELL
-        if need > MAX_GRID_BYTES:
-            raise SpaceError(f"{plan.name}: {W} x {H} cells x {B} environments needs {need / 2**30:.1f} GiB "
-                             f"of fields, more than the {MAX_GRID_BYTES / 2**30:.0f} GiB limit")
+        disk = S.sensing_disk(cfg.sensing_radius / plan.cell)
+        self.max_ticks = cfg.max_ticks
+        self.record_chunk = 256 if record else 0
+        need = field_bytes(B, N, H * W, disk.shape[0], self.max_ticks, self.record_chunk)
+        if need > memory_limit():
+            raise SpaceError(f"{plan.name}: {W} x {H} cells, {N} robots, {self.max_ticks} ticks x {B} environments "
+                             f"need {need / 2**30:.1f} GiB of fields, more than the {memory_limit() / 2**30:.1f} GiB "
+                             f"this machine allows")
         self.layout = layout_of(plan, cfg.robot_radius)
         self.start_xy = place_robots(plan.occ, plan.cell, cfg.robot_radius, N, self.layout.start,
                                      gap=cfg.contact_clearance, name=plan.name)
         self.method_cls = method_class(scene.method)
 
         # SI -> cells and ticks, here and nowhere else.
-        disk = S.sensing_disk(cfg.sensing_radius / plan.cell)
         bucket = 2 * cfg.robot_radius + max(cfg.contact_clearance, 2 * cfg.wheel_speed * cfg.tick) + 0.01
         bucket_cols = int(math.ceil(W * plan.cell / bucket)) + 1
-        self.max_ticks = cfg.max_ticks
-        self.record_chunk = 256 if record else 0
         self.density_free = density_grid(self.layout.reach, plan.cell, cfg.density_cell)
         key = (B, N, H, W, self.density_free.shape, disk.shape[0], self.max_ticks, bucket_cols,
                self.record_chunk, scene.method)
