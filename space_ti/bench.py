@@ -204,7 +204,7 @@ def spawn(spec: dict, env: dict | None = None) -> dict:
 # ---------------------------------------------------------------------------------------------- suite
 def suite(quick: bool, log=print) -> dict:
     seconds = 0.5 if quick else 2.0
-    sizes = (16, 256, 1024) if quick else (16, 64, 256, 1024, 4096)
+    sizes = (16, 256, 4096) if quick else (16, 64, 256, 1024, 4096)
     maps = list(MAPS)
     res: dict = {"setting": {**SETTING, "method": "space"}, "quick": quick, "throughput": [], "batch": []}
 
@@ -239,11 +239,23 @@ def suite(quick: bool, log=print) -> dict:
     for k, r in res["startup"].items():
         log(f"  {k:5s} {r.get('startup_s', float('nan')):6.2f} s   peak {r.get('maxrss_mb', float('nan')):6.0f} MB"
             + (f"   {r['error']}" if "error" in r else ""))
+    log("sweep: `space-ti sweep smoke` end to end (2 workers), as the sweep reports it")
+    res["sweep"] = sweep_throughput()
+    log("  " + res["sweep"])
     res["targets"] = targets(res)
     log("targets")
     for t in res["targets"]:
         log(f"  {'met ' if t['met'] else 'MISS' if t['met'] is False else 'n/a '} {t['name']}: {t['value']}")
     return res
+
+
+def sweep_throughput() -> str:
+    """The last line `space-ti sweep` prints (runs per minute, robot-ticks per second), on a fresh database."""
+    with tempfile.TemporaryDirectory(prefix="space-ti-bench-") as tmp:
+        proc = subprocess.run([sys.executable, "-m", "space_ti.cli", "sweep", "smoke", "--db", f"{tmp}/bench.sqlite",
+                               "--workers", "2", "--quiet"], capture_output=True, text=True)
+    lines = (proc.stdout.strip() or proc.stderr.strip() or "no output").splitlines()
+    return lines[-1] if proc.returncode == 0 else f"sweep failed: {lines[-1]}"
 
 
 def _fmt_throughput(r: dict) -> str:
