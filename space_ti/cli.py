@@ -12,7 +12,7 @@ import sys
 
 from space_ti.errors import SpaceError
 
-COMMANDS = ["run", "maps", "methods", "params", "figure", "video", "live", "bench"]
+COMMANDS = ["run", "maps", "methods", "params", "sweep", "report", "reproduce", "figure", "video", "live", "bench"]
 
 
 class Parser(argparse.ArgumentParser):
