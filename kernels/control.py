@@ -107,19 +107,21 @@ def proximity_vector(st: ti.template(), b: ti.i32, i: ti.i32) -> vec2:
     acc = vec2(0.0, 0.0)
     total = 0.0
     strongest = 0.0
-    for k in ti.static(range(PROX_RAYS)):
-        ax = ti.static(math.cos(2 * math.pi * k / PROX_RAYS))
-        ay = ti.static(math.sin(2 * math.pi * k / PROX_RAYS))
-        d = vec2(ct * ax - sn * ay, sn * ax + ct * ay)
-        reading = 0.0
-        for s in range(steps):
-            gap = ti.min((s + 1) * step, reach)
-            if st.occ[cell_of(st, p + d * (radius + gap))] == 1:
-                reading = 1.0 - gap / reach
-                break
-        acc += reading * vec2(ax, ay)
-        total += reading
-        strongest = ti.max(strongest, reading)
+    # Rays cannot reach a wall from a cell this far from every wall: all readings are zero.
+    if st.clearance[cell_of(st, p)] * st.consts[1] <= radius + reach:
+        for k in ti.static(range(PROX_RAYS)):
+            ax = ti.static(math.cos(2 * math.pi * k / PROX_RAYS))
+            ay = ti.static(math.sin(2 * math.pi * k / PROX_RAYS))
+            d = vec2(ct * ax - sn * ay, sn * ax + ct * ay)
+            reading = 0.0
+            for s in range(steps):
+                gap = ti.min((s + 1) * step, reach)
+                if st.occ[cell_of(st, p + d * (radius + gap))] == 1:
+                    reading = 1.0 - gap / reach
+                    break
+            acc += reading * vec2(ax, ay)
+            total += reading
+            strongest = ti.max(strongest, reading)
     r = vec2(0.0, 0.0)
     if total > 0.0:
         r = -acc / total * strongest

@@ -75,6 +75,15 @@ def sensing_disk(radius_cells: float) -> np.ndarray:
     return table
 
 
+def wall_clearance(occ: np.ndarray) -> np.ndarray:
+    """A lower bound, in cells, on the distance from any point of a cell to the nearest wall cell: the exact
+    centre-to-centre distance less a cell diagonal. Kernels use it to skip wall tests far from walls."""
+    import cv2
+
+    centres = cv2.distanceTransform((occ == 0).astype(np.uint8), cv2.DIST_L2, cv2.DIST_MASK_PRECISE)
+    return np.maximum(centres - np.sqrt(2.0), 0.0).astype(np.float32)
+
+
 @ti.data_oriented
 class SwarmState:
     def __init__(self, envs: int, robots: int, occ: np.ndarray, cspace: np.ndarray, reach: np.ndarray,
@@ -105,6 +114,7 @@ class SwarmState:
         self.cspace = place(ti.u8, (H * W,))
         self.reach = place(ti.u8, (H * W,))
         self.density_free = place(ti.u8, (Hd * Wd,))
+        self.clearance = place(ti.f32, (H * W,))
         self.disk = place(ti.i32, (K, 8))
         self.consts = place(ti.f32, (NUM_CONSTS,))
         # Per environment.
@@ -151,6 +161,7 @@ class SwarmState:
                  disk: np.ndarray) -> None:
         self.density_free.from_numpy(density_free.reshape(-1).astype(np.uint8))
         self.occ.from_numpy(occ.reshape(-1).astype(np.uint8))
+        self.clearance.from_numpy(wall_clearance(occ.reshape(self.height, self.width)).reshape(-1))
         self.cspace.from_numpy(cspace.reshape(-1).astype(np.uint8))
         self.reach.from_numpy(reach.reshape(-1).astype(np.uint8))
         self.disk.from_numpy(disk)

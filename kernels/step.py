@@ -16,7 +16,7 @@ from space_ti.kernels.neighbours import build_hash
 from space_ti.kernels.physics import resolve_collisions
 from space_ti.kernels.rng import STREAM_HEADING, STREAM_PLACEMENT, uniform
 from space_ti.kernels.sensing import sense_and_deposit
-from space_ti.kernels.state import C_DT, C_FIELD_PERIOD
+from space_ti.kernels.state import C_DT, C_FIELD_PERIOD, UNKNOWN
 
 
 @ti.func
@@ -48,6 +48,34 @@ def tick(st: ti.template(), method: ti.template(), b: ti.i32, t: ti.i32):
         st.vel[b, i] = (st.pos[b, i] - st.prev[b, i]) / st.consts[C_DT]
     # measure
     measure(st, b, t)
+
+
+@ti.kernel
+def clear(st: ti.template()):
+    """Everything a run accumulates back to its start: one launch instead of a fill per field, since every
+    kernel costs start-up time to parse and compile."""
+    for b, c in ti.ndrange(st.envs, st.width * st.height):
+        st.known[b, c] = ti.cast(UNKNOWN, ti.i8)
+        st.phi_v[b, c] = 0.0
+        st.phi_t[b, c] = 0
+    for b, c in ti.ndrange(st.envs, st.density_width * st.density_height):
+        st.rho_v[b, c] = 0.0
+        st.rho_t[b, c] = 0
+    for b, t in ti.ndrange(st.envs, st.max_ticks + 1):
+        st.cover_curve[b, t] = 0
+        st.contact_curve[b, t] = 0
+        st.wall_curve[b, t] = 0
+        st.path_curve[b, t] = 0.0
+    for b, i in ti.ndrange(st.envs, st.robots):
+        st.vel[b, i] = ti.math.vec2(0.0, 0.0)
+        st.guide[b, i] = ti.math.vec2(0.0, 0.0)
+        st.cmd[b, i] = ti.math.vec2(0.0, 0.0)
+        st.vis_n[b, i] = 0
+        st.vis_cell[b, i] = -1
+    for b in range(st.envs):
+        st.covered[b] = 0
+        st.done[b] = 0
+        st.tick[b] = 0
 
 
 @ti.kernel

@@ -173,15 +173,9 @@ class Simulation:
     # ----------------------------------------------------------------------------------------------
     def _reset(self) -> None:
         from space_ti.kernels import step
-        from space_ti.kernels.state import UNKNOWN
 
         st = self.state
-        for f in (st.known, st.phi_v, st.phi_t, st.rho_v, st.rho_t, st.covered, st.done, st.tick,
-                  st.cover_curve, st.contact_curve, st.wall_curve, st.path_curve, st.vel, st.guide, st.cmd,
-                  st.vis_n):
-            f.fill(0)
-        assert UNKNOWN == 0
-        st.vis_cell.fill(-1)
+        step.clear(st)
         st.seed.from_numpy(np.array(self.seeds, np.int32))
         B, N = st.envs, st.robots
         st.pos.from_numpy(np.broadcast_to(self.start_xy.astype(np.float32), (B, N, 2)).copy())
