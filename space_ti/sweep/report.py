@@ -65,7 +65,7 @@ def build(rows: list[dict]) -> dict:
         ds_rows = [r for r in rows if r["dataset"] == ds]
         methods = _method_order({r["method"] for r in ds_rows})
         entry = {"dataset": ds, "maps": sorted({r["map"] for r in ds_rows}), "seeds": sorted({r["seed"] for r in ds_rows}),
-                 "methods": methods, "rows": []}
+                 "methods": methods, "configurations": len({r["config"] for r in ds_rows}), "rows": []}
         for n in sorted({r["robots"] for r in ds_rows}):
             row = {"N": n, "methods": {}}
             for m in methods:
@@ -153,6 +153,9 @@ def markdown(doc: dict) -> str:
     for ds in doc["datasets"]:
         methods = ds["methods"]
         lines += [f"## {ds['dataset']}: {len(ds['maps'])} maps, {len(ds['seeds'])} seeds", ""]
+        if ds["configurations"] > 1:
+            # A database can hold sweeps of several parameter sets; averaging across them would mislead.
+            lines += [f"**Warning: these runs mix {ds['configurations']} different configurations.**", ""]
         head = ["N"] + [LABELS.get(m, m) for m in methods] + ["SPACE T_cov", "Δ", "gain", "p", "≤", "censored"]
         lines += ["| " + " | ".join(head) + " |", "|" + "---:|" * len(head)]
         for row in ds["rows"]:
