@@ -43,14 +43,16 @@ class Alloc(Method):
     uses = (P_WF,)
 
     def __init__(self, state):
-        from space_ti.simulation import MAX_GRID_BYTES
+        from space_ti.simulation import field_bytes, memory_limit
 
         super().__init__(state)
         B, N, HW = state.envs, state.robots, state.height * state.width
-        need = B * HW * BYTES_PER_CELL
-        if need > MAX_GRID_BYTES:
-            raise SpaceError(f"alloc: {HW} cells x {B} environments needs {need / 2**30:.1f} GiB of cluster "
-                             f"fields, more than the {MAX_GRID_BYTES / 2**30:.0f} GiB limit")
+        own = B * HW * BYTES_PER_CELL + B * N * (MAX_CLUSTERS + 1) * 4
+        need = own + field_bytes(B, N, HW, state.disk_size, state.max_ticks, state.record_chunk)
+        if need > memory_limit():
+            raise SpaceError(f"alloc: {HW} cells x {B} environments need {need / 2**30:.1f} GiB of fields with "
+                             f"the cluster distance fields, more than the {memory_limit() / 2**30:.1f} GiB "
+                             f"this machine allows")
         fb = ti.FieldsBuilder()
 
         def place(shape):

@@ -1,0 +1,225 @@
+"""Each baseline method's defining behaviour, and that every method explores a procedural map to the target.
+
+Taichi compiles the tick kernel per (state shape, method), so the tests share a few shapes: one small
+procedural building at 16 robots for the whole-run tests, a fork map and a corridor at 2 robots.
+No `from __future__ import annotations` here: the test method below has Taichi functions.
+"""
+
+import numpy as np
+import pytest
+import taichi as ti
+
+from space_ti.config import SimConfig
+from space_ti.errors import SpaceError
+from space_ti.kernels.state import P_WE, P_WF, P_WRHO, P_WT
+from space_ti.maps import FloorPlan, procedural_map
+from space_ti.methods import REGISTRY
+from space_ti.methods.lane import Lane
+from space_ti.scenes import Scene
+from space_ti.simulation import Simulation
+
+ROBOTS = 16
+# The random walk covers by diffusion: more time than the field methods need, and a persistence whose
+# correlation length (v dt / (1 - rho) = 2 m) is comparable to a room, so the run stays a few seconds.
+COVER = SimConfig(max_time=1500.0, walk_persistence=0.99)
+
+
+def small_building() -> FloorPlan:
+    return procedural_map(seed=1, width=12, height=9, rooms=4)
+
+
+def run_metrics(method: str, config: SimConfig = COVER, seed: int = 3) -> dict:
+    sim = Simulation(Scene(small_building(), method, ROBOTS), config, seed=seed)
+    sim.run(500)
+    m = sim.metrics()
+    sim.close()
+    return m
+
+
+# ------------------------------------------------------------------------------------------- every method
+@pytest.mark.parametrize("method", ["frontier", "mmpf", "space", "alloc", "lane", "random"])
+def test_method_covers_deterministically(method):
+    first = run_metrics(method)
+    assert first["t_cov"] is not None and first["coverage"] >= 0.95, f"{method} stalled at {first['coverage']:.3f}"
+    again = run_metrics(method)  # the pooled state again: any stale method state would show here
+    assert again == first
+
+
+def test_registry_lists_every_method():
+    assert set(REGISTRY) == {"frontier", "mmpf", "space", "alloc", "lane", "random"}
+    for name, cls in REGISTRY.items():
+        assert cls.name == name and cls.description
+        for key in cls.parameters:
+            assert hasattr(SimConfig(), key), f"{name} names an unknown parameter {key}"
+
+
+# ------------------------------------------------------------------------------------------- random
+def guidance_headings(config: SimConfig, ticks: int, corrupt_field: bool = False) -> np.ndarray:
+    """(ticks, N) angle of each robot's guidance vector, tick by tick."""
+    sim = Simulation(Scene(small_building(), "random", ROBOTS), config, seed=5)
+    out = []
+    rng = np.random.default_rng(0)
+    for _ in range(ticks):
+        if corrupt_field:
+            dist = sim.state.dist
+            dist.from_numpy(rng.integers(0, 50, dist.shape, dtype=np.int32))
+        sim.step(1)
+        g = sim.state.guide.to_numpy()[0]
+        np.testing.assert_allclose(np.hypot(g[:, 0], g[:, 1]), 1.0, atol=1e-5)
+        out.append(np.arctan2(g[:, 1], g[:, 0]))
+    sim.close()
+    return np.array(out)
+
+
+@pytest.mark.parametrize("rho", [0.99, 0.6])
+def test_random_turning_angle_follows_wrapped_cauchy(rho):
+    h = guidance_headings(COVER.replace(walk_persistence=rho), 300)
+    turn = np.angle(np.exp(1j * np.diff(h, axis=0)))
+    # E[cos] = rho; the standard error of the mean over 4800 turns is below 0.01 for these rho.
+    assert abs(np.cos(turn).mean() - rho) < 0.03
+    # Symmetric turns: no handedness in the walk.
+    assert abs(np.sin(turn).mean()) < 0.03
+    # Heavy tails set the wrapped Cauchy apart from a wrapped normal of the same E[cos]: its median
+    # |turn| is 2 atan((1 - rho) / (1 + rho)), far below a normal's.
+    expected = 2 * np.arctan((1 - rho) / (1 + rho))
+    assert np.median(np.abs(turn)) == pytest.approx(expected, rel=0.15)
+
+
+def test_random_ignores_the_frontier_field():
+    plain = guidance_headings(COVER, 40)
+    scrambled = guidance_headings(COVER, 40, corrupt_field=True)
+    np.testing.assert_array_equal(plain, scrambled)
+
+
+# ------------------------------------------------------------------------------------------- lane
+def test_lane_is_frontier_plus_the_tangential_term():
+    cfg = SimConfig(w_f=0.7, w_t=0.3)
+    lane = REGISTRY["lane"](None).weights(cfg)
+    assert lane == {P_WF: 0.7, P_WE: 0.0, P_WRHO: 0.0, P_WT: 0.3}
+    assert REGISTRY["frontier"](None).weights(cfg)[P_WT] == 0.0
+    # With the tangential term off, lane is the frontier planner, bit for bit.
+    assert run_metrics("lane", COVER.replace(w_t=0.0)) == run_metrics("frontier")
+
+
+@ti.data_oriented
+class HeadOnLane(Lane):
+    """Lane's weights with a fixed guidance: robot 0 wants +x, robot 1 wants -x."""
+
+    name = "test-head-on-lane"
+
+    @ti.func
+    def guidance(self, st: ti.template(), b: ti.i32, i: ti.i32, t: ti.i32) -> ti.math.vec2:
+        return ti.math.vec2(1.0 - 2.0 * ti.cast(i % 2, ti.f32), 0.0)
+
+
+def corridor() -> FloorPlan:
+    occ = np.ones((20, 100), np.uint8)
+    occ[5:15, 5:95] = 0  # 9 m x 1 m, centre line y = 1 m
+    return FloorPlan("corridor", occ, 0.1, "test", 0, "corridor")
+
+
+def crossing(monkeypatch, w_t: float, offset: float) -> np.ndarray:
+    """Two robots start 4 m apart facing each other, robot 0 `offset` m left of robot 1 (seen from
+    robot 0); returns their y when they pass each other."""
+    monkeypatch.setitem(REGISTRY, HeadOnLane.name, HeadOnLane)
+    sim = Simulation(Scene(corridor(), HeadOnLane.name, 2), SimConfig(w_t=w_t, max_time=40.0), seed=1,
+                     stop_at_target=False)
+    sim.state.pos.from_numpy(np.array([[[3.0, 1.0 + offset / 2], [7.0, 1.0 - offset / 2]]], np.float32))
+    sim.state.theta.from_numpy(np.array([[0.0, np.pi]], np.float32))
+    for _ in range(300):
+        sim.step(1)
+        p = sim.positions()
+        if p[0, 0] > p[1, 0]:
+            sim.close()
+            return p[:, 1] - 1.0
+    sim.close()
+    pytest.fail("the robots never passed each other")
+
+
+def test_lane_passes_right_to_right(monkeypatch):
+    # Robot 0 drives +x, so its right is -y; robot 1 drives -x, its right is +y. An offset that would
+    # have them pass left-to-left does not change the side.
+    for offset in (0.04, -0.04):
+        y0, y1 = crossing(monkeypatch, 1.0, offset)
+        assert y0 < -0.1 and y1 > 0.1, f"offset {offset}: passed at y = {y0:.3f}, {y1:.3f}"
+
+
+def test_lane_without_tangential_term_has_no_hand(monkeypatch):
+    # w_t = 0: the side follows the start offset, and the mirrored start passes mirrored.
+    left = crossing(monkeypatch, 0.0, 0.04)
+    right = crossing(monkeypatch, 0.0, -0.04)
+    assert left[0] > 0.1 and left[1] < -0.1  # each passed on its own left
+    np.testing.assert_allclose(left, -right, atol=1e-3)
+
+
+# ------------------------------------------------------------------------------------------- alloc
+def fork() -> FloorPlan:
+    """A corridor, 1 m wide, y in [1, 2], x in [2, 13], with a wider chamber at x in [3.3, 4.9] (where the
+    swarm starts) and an arm turning up at the left end. With a 4 m sensing radius the arm's frontier,
+    just round the corner, is about 2 m from the robots and the corridor's is about 4 m down the right."""
+    occ = np.ones((50, 140), np.uint8)
+    occ[10:20, 20:130] = 0
+    occ[6:24, 33:49] = 0
+    occ[10:45, 20:30] = 0
+    return FloorPlan("fork", occ, 0.1, "test", 0, "fork")
+
+
+FORK = SimConfig(sensing_radius=4.0, max_time=60.0)
+
+
+def fork_run(clusters: int):
+    """Each robot's x displacement after 6 s under alloc, its assignment at tick 0 and at the end, the
+    clusters' distance fields and the start positions."""
+    sim = Simulation(Scene(fork(), "alloc", 2), FORK.replace(alloc_clusters=clusters), seed=1)
+    start = sim.positions().copy()
+    first = sim.method.assignment().copy()
+    dist = sim.method.cluster_distance()
+    sim.step(60)
+    dx = sim.positions()[:, 0] - start[:, 0]
+    last = sim.method.assignment().copy()
+    sim.close()
+    return dx, first, last, dist, start
+
+
+def test_alloc_with_one_cluster_is_the_frontier_planner():
+    # One kept cluster absorbs every other, so its field is D_f: the same run, bit for bit.
+    assert run_metrics("alloc", COVER.replace(alloc_clusters=1)) == run_metrics("frontier")
+
+
+def test_alloc_splits_robots_that_frontier_sends_together():
+    dx, first, *_ = fork_run(1)  # the frontier planner (previous test)
+    assert (first == 0).all()
+    assert (dx < -0.3).all(), f"frontier should send both robots to the near arm, moved {dx}"
+
+    dx, first, last, dist, start = fork_run(8)
+    assert sorted(first) == [0, 1], f"two clusters, one robot each, got {first}"
+    assert (last == first).all()
+    assert sorted(np.sign(dx)) == [-1, 1] and (np.abs(dx) > 0.3).all(), f"moved {dx}"
+    # The robot sent right is the one nearer the right cluster, which is the far one for both robots:
+    # the rank rule, not an arbitrary split.
+    cells = (start[:, 1] / 0.1).astype(int) * fork().occ.shape[1] + (start[:, 0] / 0.1).astype(int)
+    r = int(np.argmax(dx))
+    far, near = first[r], first[1 - r]
+    assert dist[far, cells[r]] < dist[far, cells[1 - r]]
+    assert dist[far, cells[r]] > dist[near, cells[r]] and dist[far, cells[1 - r]] > dist[near, cells[1 - r]]
+
+
+def test_alloc_refuses_cluster_fields_beyond_memory(monkeypatch):
+    import space_ti.simulation as simulation
+    from space_ti.kernels.state import sensing_disk
+    from space_ti.methods.alloc import BYTES_PER_CELL
+
+    plan, n = fork(), 3  # a shape no other test uses, so the pool cannot hand back a built method
+    cells = plan.occ.size
+    core = simulation.field_bytes(1, n, cells, sensing_disk(FORK.sensing_radius / 0.1).shape[0],
+                                  FORK.max_ticks, 0)
+    monkeypatch.setattr(simulation, "memory_limit", lambda: core + cells * BYTES_PER_CELL // 2)
+    with pytest.raises(SpaceError, match="^alloc: .* cluster distance fields"):
+        Simulation(Scene(plan, "alloc", n), FORK, seed=1)
+
+
+def test_alloc_cluster_cap_is_a_whole_number_in_range():
+    with pytest.raises(SpaceError, match="whole number"):
+        SimConfig(alloc_clusters=2.5)
+    with pytest.raises(SpaceError, match="outside"):
+        SimConfig(alloc_clusters=17)
