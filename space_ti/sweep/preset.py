@@ -21,6 +21,7 @@ Format (every key is checked; an unknown one is an error naming it)::
 
 from __future__ import annotations
 
+import functools
 import glob
 import hashlib
 import json
@@ -232,10 +233,28 @@ def resolve_map(spec: str, maps_dir: Path) -> tuple[str | None, int | None]:
     return str(path.resolve()), None
 
 
+@functools.lru_cache(maxsize=1)
+def model_fingerprint() -> str:
+    """A hash of the model's source (kernels, methods, simulation): a stored result is reused only by the
+    code that produced it, even while the package version stays the same during development."""
+    import space_ti
+    import space_ti.kernels
+    import space_ti.methods
+
+    files = sorted(Path(space_ti.kernels.__file__).parent.glob("*.py")) + sorted(
+        Path(space_ti.methods.__file__).parent.glob("*.py")) + [Path(space_ti.__file__).parent / "simulation.py"]
+    h = hashlib.sha256()
+    for f in files:
+        h.update(f.name.encode())
+        h.update(f.read_bytes())
+    return h.hexdigest()[:16]
+
+
 def run_key(map_hash: str, method: str, robots: int, seed: int, config: dict) -> str:
-    """What identifies a result: the map's content, the method, N, the seed and every parameter."""
-    doc = json.dumps({"map": map_hash, "method": method, "robots": robots, "seed": seed, "config": config},
-                     sort_keys=True, separators=(",", ":"))
+    """What identifies a result: the map's content, the method, N, the seed, every parameter and the model
+    code."""
+    doc = json.dumps({"map": map_hash, "method": method, "robots": robots, "seed": seed, "config": config,
+                      "model": model_fingerprint()}, sort_keys=True, separators=(",", ":"))
     return hashlib.sha256(doc.encode()).hexdigest()
 
 
