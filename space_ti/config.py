@@ -52,7 +52,7 @@ class SimConfig:
     field_period: float = _p(1.0, "s", 0.0, 100.0, lo_open=True, doc="T_f, the period of the frontier-distance BFS")
     # Baseline parameters (used only by their method).
     w_t: float = _p(1.0, "1", 0.0, 100.0, hot=True, doc="lane: handed tangential (right-sidestep) weight")
-    walk_persistence: float = _p(0.9, "1", 0.0, 0.999, hot=True,
+    walk_persistence: float = _p(0.99, "1", 0.0, 0.999, hot=True,
                                  doc="random: wrapped-Cauchy concentration of the turning angle per tick")
     alloc_clusters: float = _p(8, "1", 1, 16, whole=True,
                                doc="alloc: frontier clusters kept per update (the largest; smaller ones merge into the nearest)")
