@@ -2,15 +2,17 @@
 
 Files are written to a temporary `.<stem>.*<suffix>` beside the target and renamed. A process killed
 while it is writing may leave that temporary file behind (nothing can clean up after SIGKILL); it never
-leaves a partial target, and no temporary exists before the write begins. The sweep database's own
-SIGKILL loop lives in tests/test_sweep.py.
+leaves a partial target, and no temporary exists before the write begins. The sweep database survives
+SIGKILL at random moments (below); tests/test_sweep.py kills once right after the first stored run.
 """
 
 from __future__ import annotations
 
 import json
 import os
+import random
 import signal
+import sqlite3
 import subprocess
 import sys
 import time
@@ -45,3 +47,52 @@ def test_sigkill_mid_run_leaves_no_partial_result(tmp_path):
     assert out.read_text() == '{"previous": 1}'
     assert not rec.exists()
     assert sorted(p.name for p in tmp_path.iterdir()) == ["run.json"], "a temporary file before any write"
+
+
+SWEEP = """
+maps = ["procedural:1"]
+methods = ["space"]
+robots = [16]
+seeds = 6
+batch_seeds = 1
+[sim]
+coverage_target = 0.3
+max_time = 120.0
+"""
+
+
+def test_sweep_database_survives_sigkill_at_random_moments(tmp_path):
+    """Kill a sweep's whole process group at random moments (start-up, compiling, simulating, writing),
+    again and again; after every kill the database is intact and holds each finished run once, and the
+    last rerun completes the sweep."""
+    preset = tmp_path / "kills.toml"
+    preset.write_text(SWEEP)
+    db = tmp_path / "kills.sqlite"
+    cmd = [sys.executable, "-m", "space_ti.cli", "sweep", str(preset), "--db", str(db), "--workers", "1", "--quiet"]
+    moments = random.Random(20261214)
+    survived = 0
+    for _ in range(5):
+        proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
+        try:
+            proc.wait(timeout=moments.uniform(1.0, 8.0))
+        except subprocess.TimeoutExpired:
+            os.killpg(proc.pid, signal.SIGKILL)
+            proc.wait()
+            survived += 1
+        if db.exists():
+            con = sqlite3.connect(db)
+            try:
+                assert con.execute("PRAGMA integrity_check").fetchone()[0] == "ok"
+                keys = [k for (k,) in con.execute("SELECT key FROM runs")]
+                assert len(keys) == len(set(keys)) <= 6
+            finally:
+                con.close()
+    assert survived >= 3, f"only {survived} kills landed before the sweep finished"
+    done = subprocess.run(cmd, capture_output=True, text=True, timeout=900)
+    assert done.returncode == 0, done.stderr
+    con = sqlite3.connect(db)
+    try:
+        assert con.execute("PRAGMA integrity_check").fetchone()[0] == "ok"
+        assert con.execute("SELECT COUNT(*), COUNT(DISTINCT key) FROM runs WHERE status = 'ok'").fetchone() == (6, 6)
+    finally:
+        con.close()
