@@ -313,16 +313,10 @@ def read_ros_yaml(label: str, data: bytes, path: Path, cell: float, scale: float
         text = data.decode("utf-8")
     except UnicodeDecodeError:
         raise SpaceError(f"{label}: not a UTF-8 text file") from None
-    try:
-        import yaml  # type: ignore
-    except ImportError:
-        meta = _parse_flat_yaml(label, text)
-    else:
-        try:
-            meta = yaml.safe_load(text)
-        except yaml.YAMLError:
-            raise SpaceError(f"{label}: malformed YAML") from None
-    if not isinstance(meta, dict) or "image" not in meta:
+    # Always the flat parser, even where PyYAML happens to be installed: one behaviour and one set of
+    # error messages on every machine.
+    meta = _parse_flat_yaml(label, text)
+    if "image" not in meta:
         raise SpaceError(f"{label}: YAML without 'image'")
     image = str(meta["image"])
     res = _num(label, meta, "resolution")
