@@ -101,6 +101,10 @@ class SwarmState:
         self.bucket_cols = bucket_cols
         self.hash_size = max(64, 1 << int(np.ceil(np.log2(4 * N))))
         self.record_chunk = record_chunk
+        # Taichi's CPU backend runs a parallel loop of fewer than about a thousand iterations on one thread;
+        # the environment loops iterate (env, spare) pairs, working only at spare == 0, so that B
+        # environments are spread over the threads.
+        self.spread = max(1, -(-1024 // B))
         fb = ti.FieldsBuilder()
 
         def place(dtype, shape, n=0):

@@ -81,7 +81,9 @@ def clear(st: ti.template()):
 @ti.kernel
 def start(st: ti.template(), method: ti.template()):
     """Tick 0: the robots sense where they stand, the fields are built, nothing moves."""
-    for b in range(st.envs):
+    for b, spare in ti.ndrange(st.envs, st.spread):
+        if spare > 0:
+            continue
         st.tick[b] = 0
         build_hash(st, b)
         sense_and_deposit(st, b, 0)
@@ -94,7 +96,9 @@ def advance(st: ti.template(), method: ti.template(), ticks: ti.i32, record_from
             record: ti.template()):
     """Run up to `ticks` ticks in every environment that is not done; with `record`, store each tick's
     poses at record[b, t - record_from]."""
-    for b in range(st.envs):
+    for b, spare in ti.ndrange(st.envs, st.spread):
+        if spare > 0:
+            continue
         for _ in range(ticks):
             if st.done[b] == 0 and st.tick[b] < st.max_ticks:
                 t = st.tick[b] + 1
