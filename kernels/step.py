@@ -27,20 +27,27 @@ def update_fields(st: ti.template(), method: ti.template(), b: ti.i32, t: ti.i32
 
 
 @ti.func
+def act(st: ti.template(), method: ti.template(), b: ti.i32, t: ti.i32):
+    """Guidance (per method), then the shared reactive layer, all decided from the same positions; then
+    every robot drives."""
+    for i in range(st.robots):
+        st.guide[b, i] = method.guidance(st, b, i, t)
+    for i in range(st.robots):
+        st.cmd[b, i] = reactive_command(st, b, i)
+    for i in range(st.robots):
+        st.prev[b, i] = st.pos[b, i]
+        drive(st, b, i, st.cmd[b, i])
+
+
+@ti.func
 def tick(st: ti.template(), method: ti.template(), b: ti.i32, t: ti.i32):
     # sense -> deposit -> evaporate (lazy)
     sense_and_deposit(st, b, t)
     # fields (D_f every T_f ticks, plus whatever the method keeps)
     update_fields(st, method, b, t)
-    # guidance (per method), then the shared reactive layer, decided from the same positions
-    for i in range(st.robots):
-        st.guide[b, i] = method.guidance(st, b, i, t)
-    for i in range(st.robots):
-        st.cmd[b, i] = reactive_command(st, b, i)
-    # drive -> collide
-    for i in range(st.robots):
-        st.prev[b, i] = st.pos[b, i]
-        drive(st, b, i, st.cmd[b, i])
+    # guidance -> reactive layer -> drive
+    act(st, method, b, t)
+    # collide
     build_hash(st, b)
     resolve_collisions(st, b)
     build_hash(st, b)

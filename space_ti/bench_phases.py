@@ -8,7 +8,6 @@ and subtracts it.
 
 import taichi as ti
 
-from space_ti.kernels.control import drive, reactive_command
 from space_ti.kernels.frontier import frontier_bfs
 from space_ti.kernels.metrics import measure
 from space_ti.kernels.neighbours import build_hash
@@ -16,6 +15,7 @@ from space_ti.kernels.pheromone import lazy_deposit
 from space_ti.kernels.physics import resolve_collisions
 from space_ti.kernels.sensing import cell_of, density_cell_of, refresh_visibility
 from space_ti.kernels.state import C_DT, P_GE, P_GR
+from space_ti.kernels.step import act
 
 STAGES = ("sensing", "deposit", "bfs", "fields", "control", "neighbours", "collisions", "metrics")
 
@@ -62,14 +62,7 @@ def fields(st: ti.template(), method: ti.template()):
 @ti.kernel
 def control(st: ti.template(), method: ti.template()):
     for b in range(st.envs):
-        t = st.tick[b] + 1
-        for i in range(st.robots):
-            st.guide[b, i] = method.guidance(st, b, i, t)
-        for i in range(st.robots):
-            st.cmd[b, i] = reactive_command(st, b, i)
-        for i in range(st.robots):
-            st.prev[b, i] = st.pos[b, i]
-            drive(st, b, i, st.cmd[b, i])
+        act(st, method, b, st.tick[b] + 1)
 
 
 @ti.kernel
