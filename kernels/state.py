@@ -23,8 +23,8 @@ NUM_PARAMS = 11
 
 # Constants of a state: columns of `consts[:]`.
 (C_RADIUS, C_CELL, C_DT, C_WHEEL_BASE, C_PROX, C_CONTACT, C_TOL, C_BUCKET, C_FIELD_PERIOD,
- C_STARTUP, C_TARGET_CELLS, C_STOP_AT_TARGET, C_RAB, C_DENSITY_CELL) = range(14)
-NUM_CONSTS = 14
+ C_TARGET_CELLS, C_STOP_AT_TARGET, C_DENSITY_CELL) = range(12)
+NUM_CONSTS = 12
 
 POW_TABLE = 1 << 14  # gamma^k is looked up for k below this, computed beyond it
 PROX_RAYS = 24  # the foot-bot's ring of proximity sensors

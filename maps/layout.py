@@ -9,6 +9,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 
+from space_ti.config import SimConfig
 from space_ti.errors import SpaceError
 
 MIN_ROOM_M2 = 1.0           # isolated free space smaller than this is a drawing artefact, not a room
@@ -211,7 +212,7 @@ def place_robots(occ: np.ndarray, cell: float, radius: float, n: int, start: tup
     return np.stack([px[order[:n]], py[order[:n]]], axis=1)
 
 
-def describe(plan, radius: float = 0.085) -> dict:
+def describe(plan, radius: float = SimConfig.robot_radius) -> dict:
     occ, cell = plan.occ, plan.cell
     cs = cspace_mask(occ, cell, radius)
     start = start_point(occ, cs)
@@ -229,7 +230,7 @@ def describe(plan, radius: float = 0.085) -> dict:
     }
 
 
-def render_map_png(plan, path, scale_px: int = 4, radius: float = 0.085) -> None:
+def render_map_png(plan, path, scale_px: int = 4, radius: float = SimConfig.robot_radius) -> None:
     occ = plan.occ
     cs = cspace_mask(occ, plan.cell, radius)
     start = start_point(occ, cs)

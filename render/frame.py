@@ -14,6 +14,7 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
+from space_ti.config import SimConfig
 from space_ti.errors import SpaceError
 
 WALL = (38, 38, 44)
@@ -237,7 +238,7 @@ class Picture:
     known: np.ndarray | None = None
     positions: np.ndarray | None = None
     headings: np.ndarray | None = None
-    robot_radius: float = 0.085
+    robot_radius: float = SimConfig.robot_radius
     density: np.ndarray | None = None  # trajectory ink per output pixel (see `render.trails`)
     ink_per_pass: float = 0.4
     overlay: str | None = None

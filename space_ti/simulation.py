@@ -162,10 +162,8 @@ class Simulation:
         consts[S.C_TOL] = cfg.overlap_tolerance
         consts[S.C_BUCKET] = bucket
         consts[S.C_FIELD_PERIOD] = cfg.field_period_ticks
-        consts[S.C_STARTUP] = cfg.startup_ticks
         consts[S.C_TARGET_CELLS] = self.target_cells = int(math.ceil(cfg.coverage_target * self.layout.reach_cells))
         consts[S.C_STOP_AT_TARGET] = 1.0 if stop_at_target else 0.0
-        consts[S.C_RAB] = cfg.rab_range
         consts[S.C_DENSITY_CELL] = cfg.density_cell
         self.state.consts.from_numpy(consts)
         self._reset()
