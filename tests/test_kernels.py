@@ -161,8 +161,8 @@ def test_line_of_sight(grid, rng):
                 pytest.fail(f"cell ({ty}, {tx}) has a clear corridor from ({y}, {x}) but was not revealed")
 
 
-@pytest.mark.xfail(strict=True, reason="known: the visibility tree's chains stray about a cell from the straight "
-                   "line, so in clutter about one in twenty cells with a clear straight line stays hidden")
+@pytest.mark.xfail(strict=True, reason="known: even with two parents per cell the visibility tree hides a few "
+                   "cells with a clear straight line in clutter (2 of 591 in a 40 x 48 random map, was 60 of 522)")
 def test_every_cell_with_a_clear_straight_line_is_seen(grid):
     occ, st = grid
     y, x = 20, 14
