@@ -53,7 +53,7 @@ SWEEP = """
 maps = ["procedural:1"]
 methods = ["space"]
 robots = [16]
-seeds = 6
+seeds = 16
 batch_seeds = 1
 [sim]
 coverage_target = 0.3
@@ -74,7 +74,9 @@ def test_sweep_database_survives_sigkill_at_random_moments(tmp_path):
     for _ in range(5):
         proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
         try:
-            proc.wait(timeout=moments.uniform(1.0, 8.0))
+            # A whole sweep takes longer than the longest wait even with every kernel cached (start-up
+            # alone is seconds), so each kill lands: in start-up, compiling, simulating or writing.
+            proc.wait(timeout=moments.uniform(0.5, 4.0))
         except subprocess.TimeoutExpired:
             os.killpg(proc.pid, signal.SIGKILL)
             proc.wait()
@@ -84,15 +86,15 @@ def test_sweep_database_survives_sigkill_at_random_moments(tmp_path):
             try:
                 assert con.execute("PRAGMA integrity_check").fetchone()[0] == "ok"
                 keys = [k for (k,) in con.execute("SELECT key FROM runs")]
-                assert len(keys) == len(set(keys)) <= 6
+                assert len(keys) == len(set(keys)) <= 16
             finally:
                 con.close()
-    assert survived >= 3, f"only {survived} kills landed before the sweep finished"
+    assert survived == 5, f"only {survived} kills landed before the sweep finished"
     done = subprocess.run(cmd, capture_output=True, text=True, timeout=900)
     assert done.returncode == 0, done.stderr
     con = sqlite3.connect(db)
     try:
         assert con.execute("PRAGMA integrity_check").fetchone()[0] == "ok"
-        assert con.execute("SELECT COUNT(*), COUNT(DISTINCT key) FROM runs WHERE status = 'ok'").fetchone() == (6, 6)
+        assert con.execute("SELECT COUNT(*), COUNT(DISTINCT key) FROM runs WHERE status = 'ok'").fetchone() == (16, 16)
     finally:
         con.close()
