@@ -20,6 +20,7 @@ import time
 import pytest
 
 from space_ti.io import atomic_path, write_json
+from space_ti.sweep import db as sweep_db
 
 
 def test_failure_inside_the_write_keeps_the_old_file_and_no_temporary(tmp_path):
@@ -31,6 +32,30 @@ def test_failure_inside_the_write_keeps_the_old_file_and_no_temporary(tmp_path):
             raise RuntimeError("crash after the simulation, during the write")
     assert json.loads(target.read_text()) == {"old": True}
     assert sorted(p.name for p in tmp_path.iterdir()) == ["run.json"]
+
+
+def test_database_creation_failing_midway_leaves_no_database(tmp_path, monkeypatch):
+    # Stands in for a kill between creating the file and creating its tables.
+    monkeypatch.setattr(sweep_db, "_SCHEMA", sweep_db._SCHEMA + "\nSELECT no_such_function();")
+    target = tmp_path / "runs.sqlite"
+    with pytest.raises(sqlite3.OperationalError):
+        sweep_db._create_atomically(target)
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_new_database_appears_with_its_schema_and_stale_partials_go(tmp_path):
+    target = tmp_path / "runs.sqlite"
+    dead = subprocess.run([sys.executable, "-c", "import os; print(os.getpid())"], capture_output=True, text=True)
+    stale = tmp_path / f".runs.sqlite.{int(dead.stdout)}.partial"
+    stale.write_bytes(b"left by a killed sweep")
+    with sweep_db.Store(target) as store:
+        assert store.count() == 0
+    con = sqlite3.connect(target)
+    try:
+        assert {r[0] for r in con.execute("SELECT name FROM sqlite_master WHERE type = 'table'")} == {"runs"}
+    finally:
+        con.close()
+    assert sorted(p.name for p in tmp_path.iterdir() if not p.name.endswith(("-wal", "-shm"))) == ["runs.sqlite"]
 
 
 def test_sigkill_mid_run_leaves_no_partial_result(tmp_path):

@@ -8,6 +8,7 @@ process writes; workers hand their results back to it.
 from __future__ import annotations
 
 import json
+import os
 import sqlite3
 import zlib
 from pathlib import Path
@@ -65,17 +66,65 @@ def decode_curve(blob: bytes | None) -> np.ndarray:
     return np.frombuffer(zlib.decompress(blob), dtype="<f4")
 
 
+def _pid_alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True
+    return True
+
+
+def _remove_stale_partials(path: Path) -> None:
+    for partial in path.parent.glob(f".{path.name}.*.partial"):
+        pid = partial.name[len(path.name) + 2:-len(".partial")]
+        if pid.isdigit() and not _pid_alive(int(pid)):
+            partial.unlink(missing_ok=True)
+
+
+def _create_atomically(path: Path) -> None:
+    """Give `path` its full schema before it first appears, so a kill at any moment leaves either no
+    database or a complete empty one, never a file without tables."""
+    _remove_stale_partials(path)
+    partial = path.with_name(f".{path.name}.{os.getpid()}.partial")
+    partial.unlink(missing_ok=True)
+    try:
+        conn = sqlite3.connect(partial, isolation_level=None)
+        try:
+            conn.execute("PRAGMA journal_mode = WAL")
+            conn.executescript(_SCHEMA)
+        finally:
+            conn.close()
+        with open(partial, "rb") as f:
+            os.fsync(f.fileno())
+        try:
+            # link, not rename: a database another process created meanwhile is never replaced.
+            os.link(partial, path)
+        except FileExistsError:
+            pass
+        except OSError:
+            if not path.exists():  # a filesystem without hard links
+                os.replace(partial, path)
+    finally:
+        partial.unlink(missing_ok=True)
+
+
 class Store:
     def __init__(self, path: str | Path, *, create: bool = True):
         self.path = Path(path)
         if not create and not self.path.is_file():
             raise SpaceError(f"{self.path}: no such results database")
         try:
+            if create and not self.path.exists():
+                _create_atomically(self.path)
             self.conn = sqlite3.connect(self.path, isolation_level=None, timeout=30.0)
             version = self.conn.execute("PRAGMA user_version").fetchone()[0]
             tables = {r[0] for r in self.conn.execute("SELECT name FROM sqlite_master WHERE type = 'table'")}
         except sqlite3.DatabaseError as exc:
             raise SpaceError(f"{self.path}: not a results database ({exc})") from None
+        except OSError as exc:
+            raise SpaceError(f"{self.path}: cannot create the results database ({exc.strerror})") from None
         foreign = (tables and "runs" not in tables) or version not in (0, SCHEMA_VERSION)
         if foreign or (not tables and not create):
             raise SpaceError(f"{self.path}: not a space-ti results database")
