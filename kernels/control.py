@@ -8,9 +8,9 @@ import math
 
 import taichi as ti
 
-from space_ti.kernels.pheromone import lazy_value
+from space_ti.kernels.pheromone import field_value
 from space_ti.kernels.sensing import cell_of, density_cell_of
-from space_ti.kernels.state import (C_DT, C_PROX, C_RADIUS, C_WHEEL_BASE, FAR, FREE, P_DN, P_GE, P_GR,
+from space_ti.kernels.state import (C_BUCKET, C_DT, C_PROX, C_RADIUS, C_WHEEL_BASE, FAR, FREE, P_DN, P_GE, P_GR,
                                     P_V, P_WE, P_WF, P_WN, P_WO, P_WRHO, P_WT, PROX_RAYS)
 from space_ti.kernels.neighbours import query_span, slot_of
 
@@ -52,12 +52,12 @@ def explore_gradient(st: ti.template(), b: ti.i32, c: ti.i32, t: ti.i32) -> vec2
     """Gradient of phi_e on the occupancy grid; cells not known to be free are flat."""
     W = st.width
     gamma = st.params[b, P_GE]
-    v0 = lazy_value(st.phi_v, st.phi_t, st.pow_e, b, c, t, gamma)
+    v0 = field_value(st.phi_v, st.phi_base, st.pow_e, b, c, t, gamma)
     nb = ti.Vector([v0, v0, v0, v0])
     for k in ti.static(range(4)):
         n = c + ti.static((1, -1, 0, 0)[k]) + ti.static((0, 0, 1, -1)[k]) * W
         if st.known[b, n] == FREE:
-            nb[k] = lazy_value(st.phi_v, st.phi_t, st.pow_e, b, n, t, gamma)
+            nb[k] = field_value(st.phi_v, st.phi_base, st.pow_e, b, n, t, gamma)
     return vec2(nb[0] - nb[1], nb[2] - nb[3]) * 0.5
 
 
@@ -69,7 +69,7 @@ def density_gradient(st: ti.template(), b: ti.i32, p, t: ti.i32) -> vec2:
     cy = c // Wd
     cx = c - cy * Wd
     gamma = st.params[b, P_GR]
-    v0 = lazy_value(st.rho_v, st.rho_t, st.pow_r, b, c, t, gamma)
+    v0 = field_value(st.rho_v, st.rho_base, st.pow_r, b, c, t, gamma)
     nb = ti.Vector([v0, v0, v0, v0])
     for k in ti.static(range(4)):
         nx = cx + ti.static((1, -1, 0, 0)[k])
@@ -77,7 +77,7 @@ def density_gradient(st: ti.template(), b: ti.i32, p, t: ti.i32) -> vec2:
         if 0 <= nx < Wd and 0 <= ny < Hd:
             n = ny * Wd + nx
             if st.density_free[n] == 1:
-                nb[k] = lazy_value(st.rho_v, st.rho_t, st.pow_r, b, n, t, gamma)
+                nb[k] = field_value(st.rho_v, st.rho_base, st.pow_r, b, n, t, gamma)
     return vec2(nb[0] - nb[1], nb[2] - nb[3]) * 0.5
 
 
@@ -146,8 +146,13 @@ def reactive_command(st: ti.template(), b: ti.i32, i: ti.i32) -> vec2:
     push = vec2(0.0, 0.0)
     side = vec2(0.0, 0.0)
     x0, x1, y0, y1 = query_span(st, p, dn)
+    size = st.consts[C_BUCKET]
     for by in range(y0, y1 + 1):
+        gy = ti.max(by * size - p.y, 0.0, p.y - (by + 1) * size)
         for bx in range(x0, x1 + 1):
+            gx = ti.max(bx * size - p.x, 0.0, p.x - (bx + 1) * size)
+            if gx * gx + gy * gy >= dn * dn:
+                continue  # a corner bucket of the span lies wholly beyond d_n (d_n spans several buckets)
             bucket = by * st.bucket_cols + bx
             s = slot_of(st, bucket)
             for q in range(st.hash_start[b, s], st.hash_start[b, s + 1]):
@@ -181,7 +186,7 @@ def drive(st: ti.template(), b: ti.i32, i: ti.i32, cmd):
     th = st.theta[b, i]
     mid = th + 0.5 * cmd.y * dt
     step = cmd.x * dt * vec2(ti.cos(mid), ti.sin(mid))
-    st.pos[b, i] += step
+    st.pos[b, i] = st.pos[b, i] + step
     th += cmd.y * dt
     if th > math.pi:
         th -= 2 * math.pi

@@ -29,7 +29,8 @@ def build_hash(st: ti.template(), b: ti.i32):
         bx, by = bucket_xy(st, st.pos[b, i])
         bucket = by * st.bucket_cols + bx
         st.bucket_of[b, i] = bucket
-        st.hash_fill[b, slot_of(st, bucket)] += 1
+        s = slot_of(st, bucket)
+        st.hash_fill[b, s] = st.hash_fill[b, s] + 1
     total = 0
     for s in range(st.hash_size):
         st.hash_start[b, s] = total
@@ -39,7 +40,7 @@ def build_hash(st: ti.template(), b: ti.i32):
     for i in range(st.robots):
         s = slot_of(st, st.bucket_of[b, i])
         st.hash_ids[b, st.hash_start[b, s] + st.hash_fill[b, s]] = i
-        st.hash_fill[b, s] += 1
+        st.hash_fill[b, s] = st.hash_fill[b, s] + 1
 
 
 @ti.func

@@ -1,7 +1,6 @@
 """Rigid-disk contacts: robot-robot and robot-wall, resolved by Gauss-Seidel projection.
 
-Robots are visited in id order and every push is applied at once, so the result is deterministic and
-converges in a few sweeps from the small overlaps one tick of driving can create.
+Robots are visited in id order and every push is applied at once, so the result is deterministic.
 """
 
 import taichi as ti
@@ -10,6 +9,9 @@ from space_ti.kernels.neighbours import query_span, slot_of
 from space_ti.kernels.state import C_RADIUS, C_TOL, COLLISION_SWEEPS
 
 vec2 = ti.math.vec2
+# An overlap this small (0.1 mm, far below the tolerance, above float32 rounding of positions tens of
+# metres from the origin) is left alone, so pushes that rounding undoes cannot keep robots unsettled.
+SETTLED = 1e-4
 
 
 @ti.func
@@ -49,30 +51,47 @@ def push_out_of_walls(st: ti.template(), b: ti.i32, i: ti.i32) -> ti.f32:
 
 @ti.func
 def resolve_collisions(st: ti.template(), b: ti.i32):
+    """Gauss-Seidel sweeps in robot order until no overlap exceeds the tolerance.
+
+    Only robots moved since their last turn take a turn, checking every neighbour (in both directions):
+    a pair neither of whose robots moved is still apart, so in a jam the later sweeps cost only the
+    robots still being pushed, not the whole swarm. (Checking each pair once per sweep instead measured
+    slower: it converges in more sweeps.)
+    """
     radius = st.consts[C_RADIUS]
     contact = 2.0 * radius
+    for i in range(st.robots):
+        st.unsettled[b, i] = 1
     for _ in range(COLLISION_SWEEPS):
         worst = 0.0
         for i in range(st.robots):
-            p = st.pos[b, i]
-            x0, x1, y0, y1 = query_span(st, p, contact)
+            if st.unsettled[b, i] == 0:
+                continue
+            st.unsettled[b, i] = 0
+            moved = 0
+            x0, x1, y0, y1 = query_span(st, st.pos[b, i], contact)
             for by in range(y0, y1 + 1):
                 for bx in range(x0, x1 + 1):
                     bucket = by * st.bucket_cols + bx
                     s = slot_of(st, bucket)
                     for q in range(st.hash_start[b, s], st.hash_start[b, s + 1]):
                         j = st.hash_ids[b, q]
-                        if j > i and st.bucket_of[b, j] == bucket:
+                        if j != i and st.bucket_of[b, j] == bucket:
                             rel = st.pos[b, j] - st.pos[b, i]
                             d = rel.norm()
-                            if d < contact:
+                            if d < contact - SETTLED:
                                 worst = ti.max(worst, contact - d)
                                 n = vec2(1.0, 0.0)
                                 if d > 1e-9:
                                     n = rel / d
                                 half = 0.5 * (contact - d)
-                                st.pos[b, i] -= half * n
-                                st.pos[b, j] += half * n
-            worst = ti.max(worst, push_out_of_walls(st, b, i))
+                                st.pos[b, i] = st.pos[b, i] - half * n
+                                st.pos[b, j] = st.pos[b, j] + half * n
+                                st.unsettled[b, j] = 1
+                                moved = 1
+            deepest = push_out_of_walls(st, b, i)
+            worst = ti.max(worst, deepest)
+            if moved == 1 or deepest > SETTLED:
+                st.unsettled[b, i] = 1
         if worst <= st.consts[C_TOL]:
             break

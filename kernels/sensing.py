@@ -2,7 +2,7 @@
 
 import taichi as ti
 
-from space_ti.kernels.pheromone import lazy_deposit
+from space_ti.kernels.pheromone import deposit_weight, rebase_if_due
 from space_ti.kernels.state import C_DENSITY_CELL, FREE, OBSTACLE, P_GE, P_GR, UNKNOWN
 
 
@@ -37,7 +37,8 @@ def through(st: ti.template(), b: ti.i32, p: ti.i32, dy: ti.i32, dx: ti.i32, pdy
 
 @ti.func
 def refresh_visibility(st: ti.template(), b: ti.i32, i: ti.i32, c0: ti.i32):
-    """Walk the visibility tree of the sensing disk from cell c0: reveal what is visible, list the free cells.
+    """Walk the visibility tree of the sensing disk from cell c0: reveal what is visible, then list the
+    visible free cells as runs along the grid rows.
 
     A cell is visible when one of its (at most two) parents on the line to the centre is visible and free.
     """
@@ -46,7 +47,6 @@ def refresh_visibility(st: ti.template(), b: ti.i32, i: ti.i32, c0: ti.i32):
     W = st.width
     cy = c0 // W
     cx = c0 - cy * W
-    n = 0
     added = 0
     for k in range(st.disk_size):
         dy = st.disk[k, 0]
@@ -66,12 +66,54 @@ def refresh_visibility(st: ti.template(), b: ti.i32, i: ti.i32, c0: ti.i32):
                     added += 1
             if wall == 0:
                 transparent = 1
-                st.vis_list[b, i, n] = c
-                n += 1
         st.scratch[b, k] = ti.cast(transparent, ti.u8)
-    st.covered[b] += added
+    st.covered[b] = st.covered[b] + added
+    n = 0
+    for r in range(st.disk_row_count):
+        first = st.disk_rows[r, 2]
+        length = st.disk_rows[r + 1, 2] - first if r + 1 < st.disk_row_count else st.disk_size - first
+        row_start = (cy + st.disk_rows[r, 0]) * W + cx + st.disk_rows[r, 1]
+        run = -1
+        for j in range(length):
+            if st.scratch[b, st.disk_order[first + j]] == 1:
+                if run < 0:
+                    run = j
+            elif run >= 0:
+                st.vis_run[b, i, n] = ti.math.ivec2(row_start + run, j - run)
+                n += 1
+                run = -1
+        if run >= 0:
+            st.vis_run[b, i, n] = ti.math.ivec2(row_start + run, length - run)
+            n += 1
     st.vis_n[b, i] = n
     st.vis_cell[b, i] = c0
+
+
+# Deposits are plain read-add-writes: `+=` on a field is an atomic add in Taichi, a compare-and-swap loop
+# for floats on the CPU, and an environment's robots run on one thread anyway.
+@ti.func
+def deposit_explore(st: ti.template(), b: ti.i32, i: ti.i32, w: ti.f32):
+    for r in range(st.vis_n[b, i]):
+        run = st.vis_run[b, i, r]
+        for c in range(run[0], run[0] + run[1]):
+            st.phi_v[b, c] = st.phi_v[b, c] + w
+
+
+@ti.func
+def deposit_density(st: ti.template(), b: ti.i32, i: ti.i32, w: ti.f32):
+    c = density_cell_of(st, st.pos[b, i])
+    st.rho_v[b, c] = st.rho_v[b, c] + w
+
+
+@ti.func
+def prepare_deposits(st: ti.template(), b: ti.i32, t: ti.i32) -> ti.math.vec2:
+    """Rebase the fields if due; the weights of tick t's unit deposits (explore, density)."""
+    ge = st.params[b, P_GE]
+    gr = st.params[b, P_GR]
+    rebase_if_due(st.phi_v, st.phi_base, st.pow_e, b, t, ge, st.width * st.height)
+    rebase_if_due(st.rho_v, st.rho_base, st.pow_r, b, t, gr, st.density_width * st.density_height)
+    return ti.math.vec2(deposit_weight(st.phi_base, st.pow_e, b, t, ge),
+                        deposit_weight(st.rho_base, st.pow_r, b, t, gr))
 
 
 @ti.func
@@ -80,12 +122,10 @@ def sense_and_deposit(st: ti.template(), b: ti.i32, t: ti.i32):
 
     What a robot sees depends only on its cell, so the visible set is recomputed only when it changes cell.
     """
-    ge = st.params[b, P_GE]
-    gr = st.params[b, P_GR]
+    w = prepare_deposits(st, b, t)
     for i in range(st.robots):
         c0 = cell_of(st, st.pos[b, i])
         if c0 != st.vis_cell[b, i]:
             refresh_visibility(st, b, i, c0)
-        for k in range(st.vis_n[b, i]):
-            lazy_deposit(st.phi_v, st.phi_t, st.pow_e, b, st.vis_list[b, i, k], t, ge)
-        lazy_deposit(st.rho_v, st.rho_t, st.pow_r, b, density_cell_of(st, st.pos[b, i]), t, gr)
+        deposit_explore(st, b, i, w[0])
+        deposit_density(st, b, i, w[1])

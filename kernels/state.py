@@ -75,6 +75,18 @@ def sensing_disk(radius_cells: float) -> np.ndarray:
     return table
 
 
+def disk_rows(disk: np.ndarray) -> tuple[np.ndarray, np.ndarray, int]:
+    """The sensing disk by rows, for listing what a robot sees as runs of consecutive cells.
+
+    Returns rows (dy, first dx, offset into order), order (disk indices row by row, left to right) and the
+    most runs any visibility can produce (a row of L cells holds at most ceil(L / 2)).
+    """
+    order = np.lexsort((disk[:, 1], disk[:, 0])).astype(np.int32)
+    dys, starts, counts = np.unique(disk[order, 0], return_index=True, return_counts=True)
+    rows = np.stack([dys, disk[order[starts], 1], starts], axis=1).astype(np.int32)
+    return rows, order, int(((counts + 1) // 2).sum())
+
+
 def wall_clearance(occ: np.ndarray) -> np.ndarray:
     """A lower bound, in cells, on the distance from any point of a cell to the nearest wall cell: the exact
     centre-to-centre distance less a cell diagonal. Kernels use it to skip wall tests far from walls."""
@@ -92,7 +104,9 @@ class SwarmState:
         B, N = envs, robots
         H, W = occ.shape
         K = disk.shape[0]
+        rows, _, runs = disk_rows(disk)
         self.envs, self.robots, self.height, self.width, self.disk_size = B, N, H, W, K
+        self.disk_row_count = rows.shape[0]
         # The density field lives on a coarser grid whose cell is the personal-space scale: a robot count
         # per 0.1 m cell would only ever see neighbours that already touch.
         Hd, Wd = density_free.shape
@@ -120,6 +134,8 @@ class SwarmState:
         self.density_free = place(ti.u8, (Hd * Wd,))
         self.clearance = place(ti.f32, (H * W,))
         self.disk = place(ti.i32, (K, 8))
+        self.disk_rows = place(ti.i32, (rows.shape[0], 3))
+        self.disk_order = place(ti.i32, (K,))
         self.consts = place(ti.f32, (NUM_CONSTS,))
         # Per environment.
         self.seed = place(ti.i32, (B,))
@@ -129,10 +145,11 @@ class SwarmState:
         self.pow_e = place(ti.f32, (B, POW_TABLE))
         self.pow_r = place(ti.f32, (B, POW_TABLE))
         self.known = place(ti.i8, (B, H * W))
+        # Scaled by gamma^(tick - base); see kernels/pheromone.py.
         self.phi_v = place(ti.f32, (B, H * W))
-        self.phi_t = place(ti.i32, (B, H * W))
+        self.phi_base = place(ti.i32, (B,))
         self.rho_v = place(ti.f32, (B, Hd * Wd))
-        self.rho_t = place(ti.i32, (B, Hd * Wd))
+        self.rho_base = place(ti.i32, (B,))
         self.dist = place(ti.i32, (B, H * W))
         self.queue = place(ti.i32, (B, H * W))
         self.scratch = place(ti.u8, (B, K))
@@ -149,13 +166,15 @@ class SwarmState:
         self.cmd = place(ti.f32, (B, N), 2)
         self.prev = place(ti.f32, (B, N), 2)
         self.vis_cell = place(ti.i32, (B, N))
+        # What robot i sees and may deposit on: vis_n runs of consecutive free cells (first cell, length).
         self.vis_n = place(ti.i32, (B, N))
-        self.vis_list = place(ti.i32, (B, N, K))
+        self.vis_run = place(ti.i32, (B, N, runs), 2)
         # Spatial hash: robots sorted by bucket, rebuilt whenever positions change.
         self.bucket_of = place(ti.i32, (B, N))
         self.hash_start = place(ti.i32, (B, self.hash_size + 1))
         self.hash_fill = place(ti.i32, (B, self.hash_size))
         self.hash_ids = place(ti.i32, (B, N))
+        self.unsettled = place(ti.u8, (B, N))  # the collision solver's: moved since its last turn
         self.record = place(ti.f32, (B, max(1, record_chunk), N), 3)
         self._tree = fb.finalize()
 
@@ -169,6 +188,9 @@ class SwarmState:
         self.cspace.from_numpy(cspace.reshape(-1).astype(np.uint8))
         self.reach.from_numpy(reach.reshape(-1).astype(np.uint8))
         self.disk.from_numpy(disk)
+        rows, order, _ = disk_rows(disk)
+        self.disk_rows.from_numpy(rows)
+        self.disk_order.from_numpy(order)
 
     def destroy(self) -> None:
         self._tree.destroy()

@@ -13,10 +13,11 @@ from space_ti.kernels.control import drive, reactive_command
 from space_ti.kernels.frontier import frontier_bfs
 from space_ti.kernels.metrics import measure
 from space_ti.kernels.neighbours import build_hash
+from space_ti.kernels.pheromone import rebase
 from space_ti.kernels.physics import resolve_collisions
 from space_ti.kernels.rng import STREAM_HEADING, STREAM_PLACEMENT, uniform
 from space_ti.kernels.sensing import sense_and_deposit
-from space_ti.kernels.state import C_DT, C_FIELD_PERIOD, UNKNOWN
+from space_ti.kernels.state import C_DT, C_FIELD_PERIOD, P_GE, P_GR, UNKNOWN
 
 
 @ti.func
@@ -64,10 +65,8 @@ def clear(st: ti.template()):
     for b, c in ti.ndrange(st.envs, st.width * st.height):
         st.known[b, c] = ti.cast(UNKNOWN, ti.i8)
         st.phi_v[b, c] = 0.0
-        st.phi_t[b, c] = 0
     for b, c in ti.ndrange(st.envs, st.density_width * st.density_height):
         st.rho_v[b, c] = 0.0
-        st.rho_t[b, c] = 0
     for b, t in ti.ndrange(st.envs, st.max_ticks + 1):
         st.cover_curve[b, t] = 0
         st.contact_curve[b, t] = 0
@@ -80,9 +79,20 @@ def clear(st: ti.template()):
         st.vis_n[b, i] = 0
         st.vis_cell[b, i] = -1
     for b in range(st.envs):
+        st.phi_base[b] = 0
+        st.rho_base[b] = 0
         st.covered[b] = 0
         st.done[b] = 0
         st.tick[b] = 0
+
+
+@ti.kernel
+def rebase_fields(st: ti.template()):
+    """Bring both fields' bases to the present, so the decays can change without changing any value."""
+    for b in range(st.envs):
+        t = st.tick[b]
+        rebase(st.phi_v, st.phi_base, st.pow_e, b, t, st.params[b, P_GE], st.width * st.height)
+        rebase(st.rho_v, st.rho_base, st.pow_r, b, t, st.params[b, P_GR], st.density_width * st.density_height)
 
 
 @ti.kernel
@@ -126,7 +136,7 @@ def scatter_start(st: ti.template(), gap: ti.f32):
         for i in range(st.robots):
             a = 2.0 * math.pi * uniform(seed, i, 0, STREAM_PLACEMENT)
             r = 0.5 * gap * ti.sqrt(uniform(seed, i, 1, STREAM_PLACEMENT))
-            st.pos[b, i] += r * ti.math.vec2(ti.cos(a), ti.sin(a))
+            st.pos[b, i] = st.pos[b, i] + r * ti.math.vec2(ti.cos(a), ti.sin(a))
             st.theta[b, i] = math.pi * (2.0 * uniform(seed, i, 0, STREAM_HEADING) - 1.0)
         build_hash(st, b)
         resolve_collisions(st, b)

@@ -11,10 +11,9 @@ import taichi as ti
 from space_ti.kernels.frontier import frontier_bfs
 from space_ti.kernels.metrics import measure
 from space_ti.kernels.neighbours import build_hash
-from space_ti.kernels.pheromone import lazy_deposit
 from space_ti.kernels.physics import resolve_collisions
-from space_ti.kernels.sensing import cell_of, density_cell_of, refresh_visibility
-from space_ti.kernels.state import C_DT, P_GE, P_GR
+from space_ti.kernels.sensing import cell_of, deposit_density, deposit_explore, prepare_deposits, refresh_visibility
+from space_ti.kernels.state import C_DT
 from space_ti.kernels.step import act
 
 STAGES = ("sensing", "deposit", "bfs", "fields", "control", "neighbours", "collisions", "metrics")
@@ -38,13 +37,10 @@ def sensing(st: ti.template()):
 @ti.kernel
 def deposit(st: ti.template()):
     for b in range(st.envs):
-        t = st.tick[b] + 1
-        ge = st.params[b, P_GE]
-        gr = st.params[b, P_GR]
+        w = prepare_deposits(st, b, st.tick[b] + 1)
         for i in range(st.robots):
-            for k in range(st.vis_n[b, i]):
-                lazy_deposit(st.phi_v, st.phi_t, st.pow_e, b, st.vis_list[b, i, k], t, ge)
-            lazy_deposit(st.rho_v, st.rho_t, st.pow_r, b, density_cell_of(st, st.pos[b, i]), t, gr)
+            deposit_explore(st, b, i, w[0])
+            deposit_density(st, b, i, w[1])
 
 
 @ti.kernel

@@ -66,8 +66,9 @@ class RefState:
 
 
 def from_simulation(sim, env: int = 0) -> RefState:
-    """A copy of one environment of a `Simulation`, with its lazy fields brought up to the current tick."""
+    """A copy of one environment of a `Simulation`, with its scaled fields read at the current tick."""
     from space_ti.kernels import state as S
+    from space_ti.kernels.pheromone import field_now
 
     st = sim.state
     c = st.consts.to_numpy()
@@ -85,23 +86,15 @@ def from_simulation(sim, env: int = 0) -> RefState:
         field_period=int(c[S.C_FIELD_PERIOD]),
         params={k: float(p[col]) for k, col in names.items()},
         known=st.known.to_numpy()[env].copy(),
-        phi=lazy_now(st.phi_v, st.phi_t, st.pow_e, p[S.P_GE], sim.tick_of(env), env),
-        rho=lazy_now(st.rho_v, st.rho_t, st.pow_r, p[S.P_GR], sim.tick_of(env), env),
+        phi=field_now(st.phi_v.to_numpy()[env], st.phi_base.to_numpy()[env], st.pow_e.to_numpy()[env],
+                      p[S.P_GE], sim.tick_of(env)),
+        rho=field_now(st.rho_v.to_numpy()[env], st.rho_base.to_numpy()[env], st.pow_r.to_numpy()[env],
+                      p[S.P_GR], sim.tick_of(env)),
         dist=st.dist.to_numpy()[env].copy(), covered=int(st.covered.to_numpy()[env]),
         tick=sim.tick_of(env),
         pos=st.pos.to_numpy()[env].copy(), theta=st.theta.to_numpy()[env].copy(),
         vel=st.vel.to_numpy()[env].copy(), guide=st.guide.to_numpy()[env].copy(),
         cmd=st.cmd.to_numpy()[env].copy())
-
-
-def lazy_now(val, stamp, table, gamma, t: int, env: int) -> np.ndarray:
-    """A lazily evaporated field's values at tick t, rounded as the kernel rounds them (one float32
-    product with the same gamma^k table), so a copied state reads exactly what the kernels read."""
-    age = t - stamp.to_numpy()[env].astype(np.int64)
-    tab = table.to_numpy()[env]
-    k = np.minimum(age, len(tab) - 1)
-    decay = np.where(age < len(tab), tab[k], np.power(f32(gamma), age.astype(f32)))
-    return (val.to_numpy()[env] * decay).astype(f32)
 
 
 # ---------------------------------------------------------------------------------------------- sensing

@@ -18,8 +18,8 @@ from space_ti.maps import cspace_mask, place_robots, reachable_mask, start_point
 from space_ti.methods import method_class
 from space_ti.scenes import Scene
 
-# Bytes per grid cell and environment: known, phi value and stamp, D_f, BFS queue.
-BYTES_PER_CELL = 1 + 4 + 4 + 4 + 4
+# Bytes per grid cell and environment: known, phi, D_f, BFS queue.
+BYTES_PER_CELL = 1 + 4 + 4 + 4
 BYTES_PER_TICK = 4 * 4  # the four per-tick curves
 
 
@@ -37,8 +37,9 @@ def memory_limit() -> int:
 def field_bytes(B: int, N: int, cells: int, disk: int, ticks: int, record_chunk: int) -> int:
     from space_ti.kernels.state import POW_TABLE
 
-    return (B * cells * BYTES_PER_CELL + B * (ticks + 1) * BYTES_PER_TICK + B * N * disk * 4
-            + B * max(1, record_chunk) * N * 12 + B * 2 * POW_TABLE * 4)
+    # vis_run holds at most (disk + rows) / 2 pairs of int32 per robot, with rows <= 2 sqrt(disk) + 1.
+    return (B * cells * BYTES_PER_CELL + B * (ticks + 1) * BYTES_PER_TICK
+            + B * N * (disk + 2 * math.isqrt(disk) + 2) * 4 + B * max(1, record_chunk) * N * 12 + B * 2 * POW_TABLE * 4)
 
 
 @dataclass(frozen=True)
@@ -213,6 +214,10 @@ class Simulation:
         cold = sorted(set(changes) - set(hot_names()))
         if cold:
             raise SpaceError(f"parameter {cold[0]} cannot change during a run")
+        if {"gamma_e", "gamma_rho"} & set(changes):
+            from space_ti.kernels import step
+
+            step.rebase_fields(self.state)  # with the old decays, before the new tables replace them
         self.config = self.config.replace(**changes)
         self._push_params()
 
@@ -270,21 +275,27 @@ class Simulation:
         d = self._grid(self.state.dist, env)
         return np.where(d >= FAR, -1, d)
 
-    def _lazy(self, val, stamp, gamma: float, env: int) -> np.ndarray:
-        t = self.tick_of(env)
-        age = t - self._grid(stamp, env).astype(np.int64)
-        return (self._grid(val, env).astype(np.float64) * np.power(gamma, age)).astype(np.float32)
-
     def explore_field(self, env: int = 0) -> np.ndarray:
-        return self._lazy(self.state.phi_v, self.state.phi_t, self.config.gamma_e, env)
+        from space_ti.kernels.pheromone import field_now
+
+        st = self.state
+        return field_now(self._grid(st.phi_v, env), st.phi_base.to_numpy()[env], st.pow_e.to_numpy()[env],
+                         self.config.gamma_e, self.tick_of(env))
 
     def density_field(self, env: int = 0) -> np.ndarray:
         """rho on its own grid (Hd, Wd) of `density_cell` metres; see `density_on_map` for the map grid."""
-        t = self.tick_of(env)
-        shape = self.density_free.shape
-        age = t - self.state.rho_t.to_numpy()[env].reshape(shape).astype(np.int64)
-        val = self.state.rho_v.to_numpy()[env].reshape(shape).astype(np.float64)
-        return (val * np.power(self.config.gamma_rho, age)).astype(np.float32)
+        from space_ti.kernels.pheromone import field_now
+
+        st = self.state
+        val = st.rho_v.to_numpy()[env].reshape(self.density_free.shape)
+        return field_now(val, st.rho_base.to_numpy()[env], st.pow_r.to_numpy()[env], self.config.gamma_rho,
+                         self.tick_of(env))
+
+    def visible_cells(self, robot: int, env: int = 0) -> np.ndarray:
+        """The free cells robot `robot` saw at its last sensing (flat indices, increasing)."""
+        n = int(self.state.vis_n.to_numpy()[env, robot])
+        runs = self.state.vis_run.to_numpy()[env, robot, :n]
+        return np.concatenate([np.arange(s, s + length) for s, length in runs] or [np.zeros(0, int)])
 
     def density_on_map(self, env: int = 0) -> np.ndarray:
         """rho sampled at every occupancy cell's centre, (H, W)."""

@@ -19,7 +19,7 @@ runtime.init()
 from space_ti.kernels.control import drive  # noqa: E402
 from space_ti.kernels.frontier import frontier_bfs  # noqa: E402
 from space_ti.kernels.neighbours import build_hash, query_span, slot_of  # noqa: E402
-from space_ti.kernels.pheromone import lazy_deposit, lazy_value  # noqa: E402
+from space_ti.kernels.pheromone import deposit_weight, field_value, rebase_if_due  # noqa: E402
 from space_ti.kernels.physics import resolve_collisions  # noqa: E402
 from space_ti.kernels.sensing import refresh_visibility  # noqa: E402
 
@@ -210,34 +210,42 @@ def test_neighbour_pairs_from_the_hash_match_brute_force(grid, rng):
 @ti.kernel
 def deposit_at(st: ti.template(), c: ti.i32, t: ti.i32, times: ti.i32, gamma: ti.f32):
     for _ in range(1):
+        rebase_if_due(st.phi_v, st.phi_base, st.pow_e, 0, t, gamma, st.width * st.height)
+        w = deposit_weight(st.phi_base, st.pow_e, 0, t, gamma)
         for _k in range(times):
-            lazy_deposit(st.phi_v, st.phi_t, st.pow_e, 0, c, t, gamma)
+            st.phi_v[0, c] += w
 
 
 @ti.kernel
 def read_at(st: ti.template(), c: ti.i32, t: ti.i32, gamma: ti.f32) -> ti.f32:
-    return lazy_value(st.phi_v, st.phi_t, st.pow_e, 0, c, t, gamma)
+    return field_value(st.phi_v, st.phi_base, st.pow_e, 0, c, t, gamma)
 
 
-def test_lazy_evaporation_matches_the_formula(grid, rng):
+@pytest.mark.parametrize("gamma", [0.97, 0.2])  # 0.2 moves the base every 29 ticks
+def test_scaled_evaporation_matches_the_formula(grid, rng, gamma):
     _, st = grid
-    gamma = 0.97
     st.pow_e.from_numpy(np.power(gamma, np.arange(S.POW_TABLE, dtype=np.float64)).astype(np.float32)[None])
     st.phi_v.fill(0)
-    st.phi_t.fill(0)
-    c, eager, t = 5 * W + 7, 0.0, 0
-    for _ in range(40):
+    st.phi_base.fill(0)
+    c, quiet, t = 5 * W + 7, 6 * W + 7, 0
+    eager = quiet_eager = 0.0
+    for _ in range(100):
         t += 1
         d = int(rng.integers(0, 4)) if rng.random() < 0.5 else 0
         deposit_at(st, c, t, d, gamma)
         eager = gamma * (eager + d)  # eqs. 1-2: deposit, then evaporate
-        assert read_at(st, c, t, gamma) == pytest.approx(eager, rel=1e-5)
+        quiet_eager = gamma * (quiet_eager + (1 if t == 1 else 0))
+        if t == 1:
+            deposit_at(st, quiet, t, 1, gamma)
+        assert read_at(st, c, t, gamma) == pytest.approx(eager, rel=1e-5, abs=1e-30)
+        assert read_at(st, quiet, t, gamma) == pytest.approx(quiet_eager, rel=1e-4, abs=1e-37)
+    assert (st.phi_base.to_numpy()[0] > 0) == (gamma ** 100 < 1e-20)  # the base moved only when due
     before = read_at(st, c, t, gamma)
     for k in (1, 7, 300, S.POW_TABLE + 5):  # the last one past the table, on the pow path
-        assert read_at(st, c, t + k, gamma) == pytest.approx(before * gamma ** k, rel=1e-4)
+        assert read_at(st, c, t + k, gamma) == pytest.approx(before * gamma ** k, rel=1e-4, abs=1e-38)
 
 
-def test_lazy_fields_equal_an_eager_run():
+def test_scaled_fields_equal_an_eager_run():
     from space_ti import reference as R
     from space_ti.config import SimConfig
     from space_ti.maps import procedural_map
@@ -253,8 +261,7 @@ def test_lazy_fields_equal_an_eager_run():
     for _ in range(30):
         pos = st.pos.to_numpy()[0]
         sim.step(1)
-        n, lists = st.vis_n.to_numpy()[0], st.vis_list.to_numpy()[0]
-        d = np.bincount(np.concatenate([lists[i, : n[i]] for i in range(st.robots)]), minlength=phi.size)
+        d = np.bincount(np.concatenate([sim.visible_cells(i) for i in range(st.robots)]), minlength=phi.size)
         phi = ge * (phi + d)
         rho = gr * (rho + np.bincount(R.density_cell_of(ref, pos), minlength=rho.size))
     np.testing.assert_allclose(sim.explore_field().reshape(-1), phi, rtol=1e-5, atol=1e-6)
@@ -303,8 +310,6 @@ def test_no_overlaps_after_dense_placement_and_a_tick_of_driving(room, rng):
         assert pair <= 0.002 + 1e-5 and wall <= 0.002 + 1e-5
 
 
-@pytest.mark.xfail(strict=True, reason="known: with jitter seed 2 the 64 sweeps stop with 0.0049 m of overlap "
-                   "left, above the 0.002 m tolerance (seven other seeds end near 0.001 m)")
 def test_no_overlaps_in_a_jammed_pack(room):
     """Every robot overlapping its lattice neighbours by 0.034 m, a jam at a door, with eight fixed jitters."""
     occ, st = room

@@ -42,15 +42,15 @@ def test_every_phase_matches_the_reference(phases):
         visible = R.sense(ref)
         np.testing.assert_array_equal(st.known.to_numpy()[0], ref.known)
         assert int(st.covered.to_numpy()[0]) == ref.covered
-        n, lists = st.vis_n.to_numpy()[0], st.vis_list.to_numpy()[0]
         for i, cells in enumerate(visible):
-            np.testing.assert_array_equal(lists[i, : n[i]], cells)
+            np.testing.assert_array_equal(sim.visible_cells(i), np.sort(cells))
 
         phases.deposit(st)
         R.deposit_and_evaporate(ref, visible)
-        gamma = st.params.to_numpy()[0]
-        np.testing.assert_allclose(R.lazy_now(st.phi_v, st.phi_t, st.pow_e, gamma[7], t, 0), ref.phi, rtol=1e-5)
-        np.testing.assert_allclose(R.lazy_now(st.rho_v, st.rho_t, st.pow_r, gamma[8], t, 0), ref.rho, rtol=1e-5)
+        st.tick.from_numpy(np.array([t], np.int32))  # the fields as read at tick t
+        np.testing.assert_allclose(sim.explore_field().reshape(-1), ref.phi, rtol=1e-5)
+        np.testing.assert_allclose(sim.density_field().reshape(-1), ref.rho, rtol=1e-5)
+        st.tick.from_numpy(np.array([t - 1], np.int32))
 
         phases.bfs(st)
         np.testing.assert_array_equal(st.dist.to_numpy()[0], R.frontier_distance(ref.known, ref.cspace, ref.width))

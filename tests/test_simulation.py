@@ -65,6 +65,24 @@ def test_live_parameter_change_takes_effect(plan):
     sim.close()
 
 
+def test_live_decay_change_keeps_the_fields_and_decays_at_the_new_rate(plan):
+    sim = Simulation(Scene(plan, "space", ROBOTS), SimConfig(max_time=20.0), seed=2)
+    sim.step(40)
+    phi, rho = sim.explore_field(), sim.density_field()
+    sim.set_params(gamma_e=0.5, gamma_rho=0.9)
+    np.testing.assert_allclose(sim.explore_field(), phi, rtol=1e-6)
+    np.testing.assert_allclose(sim.density_field(), rho, rtol=1e-6)
+    seen = sim.known_map() != 0
+    sim.step(1)
+    fresh = np.zeros(phi.shape, bool)
+    for i in range(ROBOTS):
+        fresh.reshape(-1)[sim.visible_cells(i)] = True
+    old = seen & ~fresh  # cells with no deposit this tick: only the new decay acts on them
+    assert old.sum() > 100
+    np.testing.assert_allclose(sim.explore_field()[old], 0.5 * phi[old], rtol=1e-5)
+    sim.close()
+
+
 def test_fields_have_the_paper_meaning(plan):
     sim = Simulation(Scene(plan, "space", ROBOTS), SimConfig(), seed=3)
     sim.step(30)
