@@ -61,7 +61,8 @@ def grid():
 # ---------------------------------------------------------------------------------------------- BFS
 @ti.kernel
 def run_bfs(st: ti.template()):
-    frontier_bfs(st, 0)
+    for _ in range(1):  # serial, like the tick: a kernel's outermost loops run in parallel
+        frontier_bfs(st, 0)
 
 
 def python_bfs(known, cspace):
@@ -99,7 +100,8 @@ def test_bfs_distances_match_a_plain_bfs(grid, rng):
 # ---------------------------------------------------------------------------------------------- line of sight
 @ti.kernel
 def reveal_from(st: ti.template(), c0: ti.i32):
-    refresh_visibility(st, 0, 0, c0)
+    for _ in range(1):
+        refresh_visibility(st, 0, 0, c0)
 
 
 def supercover_clear(occ, y0, x0, y1, x1, width=0.0, samples=200):
@@ -178,9 +180,9 @@ def test_every_cell_with_a_clear_straight_line_is_seen(grid):
 # ---------------------------------------------------------------------------------------------- spatial hash
 @ti.kernel
 def count_pairs(st: ti.template(), radius: ti.f32) -> ti.i32:
-    build_hash(st, 0)
     pairs = 0
     for _ in range(1):  # serial, like the tick
+        build_hash(st, 0)
         for i in range(st.robots):
             p = st.pos[0, i]
             x0, x1, y0, y1 = query_span(st, p, radius)
