@@ -174,7 +174,7 @@ class SwarmState:
         self.hash_start = place(ti.i32, (B, self.hash_size + 1))
         self.hash_fill = place(ti.i32, (B, self.hash_size))
         self.hash_ids = place(ti.i32, (B, N))
-        self.unsettled = place(ti.u8, (B, N))  # the collision solver's: moved since its last turn
+        self.unsettled = place(ti.i32, (B, N))  # the collision solver's: moved since its last turn
         self.record = place(ti.f32, (B, max(1, record_chunk), N), 3)
         self._tree = fb.finalize()
 

@@ -17,7 +17,7 @@ from space_ti.kernels.pheromone import rebase
 from space_ti.kernels.physics import resolve_collisions
 from space_ti.kernels.rng import STREAM_HEADING, STREAM_PLACEMENT, uniform
 from space_ti.kernels.sensing import sense_and_deposit
-from space_ti.kernels.state import C_DT, C_FIELD_PERIOD, P_GE, P_GR, UNKNOWN
+from space_ti.kernels.state import C_CONTACT, C_DT, C_FIELD_PERIOD, P_GE, P_GR, UNKNOWN
 
 
 @ti.func
@@ -41,21 +41,44 @@ def act(st: ti.template(), method: ti.template(), b: ti.i32, t: ti.i32):
 
 
 @ti.func
-def tick(st: ti.template(), method: ti.template(), b: ti.i32, t: ti.i32):
-    # sense -> deposit -> evaporate (lazy)
-    sense_and_deposit(st, b, t)
-    # fields (D_f every T_f ticks, plus whatever the method keeps)
-    update_fields(st, method, b, t)
-    # guidance -> reactive layer -> drive
-    act(st, method, b, t)
-    # collide
-    build_hash(st, b)
-    resolve_collisions(st, b)
-    build_hash(st, b)
+def scatter(st: ti.template(), b: ti.i32):
+    """Seeded start: each robot moves up to gap/2 off its lattice point (so disks still do not overlap)
+    and gets a uniform random heading."""
+    seed = st.seed[b]
+    gap = st.consts[C_CONTACT]
     for i in range(st.robots):
-        st.vel[b, i] = (st.pos[b, i] - st.prev[b, i]) / st.consts[C_DT]
-    # measure
-    measure(st, b, t)
+        a = 2.0 * math.pi * uniform(seed, i, 0, STREAM_PLACEMENT)
+        r = 0.5 * gap * ti.sqrt(uniform(seed, i, 1, STREAM_PLACEMENT))
+        st.pos[b, i] = st.pos[b, i] + r * ti.math.vec2(ti.cos(a), ti.sin(a))
+        st.theta[b, i] = math.pi * (2.0 * uniform(seed, i, 0, STREAM_HEADING) - 1.0)
+
+
+@ti.func
+def tick(st: ti.template(), method: ti.template(), b: ti.i32, t: ti.i32):
+    """Tick t >= 1 in full. Tick -1 places the robots (scatter, then contacts resolved) and tick 0 senses
+    and builds the fields without moving: the start shares the tick's phases, so it adds no kernel to
+    parse and compile."""
+    if t >= 0:
+        # sense -> deposit -> evaporate (lazy)
+        sense_and_deposit(st, b, t)
+        # fields (D_f every T_f ticks, plus whatever the method keeps)
+        update_fields(st, method, b, t)
+    if t > 0:
+        # guidance -> reactive layer -> drive
+        act(st, method, b, t)
+    if t < 0:
+        scatter(st, b)
+    if t != 0:
+        # collide
+        build_hash(st, b)
+        resolve_collisions(st, b)
+    build_hash(st, b)
+    if t > 0:
+        for i in range(st.robots):
+            st.vel[b, i] = (st.pos[b, i] - st.prev[b, i]) / st.consts[C_DT]
+    if t >= 0:
+        # measure
+        measure(st, b, t)
 
 
 @ti.kernel
@@ -83,7 +106,7 @@ def clear(st: ti.template()):
         st.rho_base[b] = 0
         st.covered[b] = 0
         st.done[b] = 0
-        st.tick[b] = 0
+        st.tick[b] = -2  # tick -1 places the robots, tick 0 starts the fields
 
 
 @ti.kernel
@@ -96,23 +119,10 @@ def rebase_fields(st: ti.template()):
 
 
 @ti.kernel
-def start(st: ti.template(), method: ti.template()):
-    """Tick 0: the robots sense where they stand, the fields are built, nothing moves."""
-    for b, spare in ti.ndrange(st.envs, st.spread):
-        if spare > 0:
-            continue
-        st.tick[b] = 0
-        build_hash(st, b)
-        sense_and_deposit(st, b, 0)
-        update_fields(st, method, b, 0)
-        measure(st, b, 0)
-
-
-@ti.kernel
 def advance(st: ti.template(), method: ti.template(), ticks: ti.i32, record_from: ti.i32,
             record: ti.template()):
-    """Run up to `ticks` ticks in every environment that is not done; with `record`, store each tick's
-    poses at record[b, t - record_from]."""
+    """Run up to `ticks` ticks in every environment that is not done; with `record`, store the poses of
+    each tick t >= record_from at record[b, t - record_from]."""
     for b, spare in ti.ndrange(st.envs, st.spread):
         if spare > 0:
             continue
@@ -122,21 +132,7 @@ def advance(st: ti.template(), method: ti.template(), ticks: ti.i32, record_from
                 tick(st, method, b, t)
                 st.tick[b] = t
                 if ti.static(record):
-                    for i in range(st.robots):
-                        p = st.pos[b, i]
-                        st.record[b, t - record_from, i] = ti.math.vec3(p.x, p.y, st.theta[b, i])
-
-
-@ti.kernel
-def scatter_start(st: ti.template(), gap: ti.f32):
-    """Seeded start: each robot moves up to gap/2 off its lattice point (so disks still do not overlap)
-    and gets a uniform random heading; then any wall contact is resolved."""
-    for b in range(st.envs):
-        seed = st.seed[b]
-        for i in range(st.robots):
-            a = 2.0 * math.pi * uniform(seed, i, 0, STREAM_PLACEMENT)
-            r = 0.5 * gap * ti.sqrt(uniform(seed, i, 1, STREAM_PLACEMENT))
-            st.pos[b, i] = st.pos[b, i] + r * ti.math.vec2(ti.cos(a), ti.sin(a))
-            st.theta[b, i] = math.pi * (2.0 * uniform(seed, i, 0, STREAM_HEADING) - 1.0)
-        build_hash(st, b)
-        resolve_collisions(st, b)
+                    if t >= record_from:
+                        for i in range(st.robots):
+                            p = st.pos[b, i]
+                            st.record[b, t - record_from, i] = ti.math.vec3(p.x, p.y, st.theta[b, i])

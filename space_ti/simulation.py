@@ -180,13 +180,11 @@ class Simulation:
         st.pos.from_numpy(np.broadcast_to(self.start_xy.astype(np.float32), (B, N, 2)).copy())
         self._push_params()
         self.method.reset(self.config, self.seeds)
-        step.scatter_start(st, self.config.contact_clearance)
-        step.start(st, self.method)
+        step.advance(st, self.method, 2, 1, bool(self.record_chunk))  # ticks -1 and 0: placement, first fields
         pose = np.concatenate([st.pos.to_numpy(), st.theta.to_numpy()[..., None]], axis=-1)
         self._start_poses = pose.astype(np.float32)
         self.ticks_done = 0
         self._records: list[np.ndarray] = []
-        step.advance(st, self.method, 0, 1, bool(self.record_chunk))  # compile now, not in the first step
 
     def _push_params(self) -> None:
         from space_ti.kernels import state as S
