@@ -10,9 +10,9 @@ import taichi as ti
 
 from space_ti.kernels.pheromone import field_value
 from space_ti.kernels.sensing import cell_of, density_cell_of
-from space_ti.kernels.state import (C_BUCKET, C_DT, C_PROX, C_RADIUS, C_WHEEL_BASE, FAR, FREE, P_DN, P_GE, P_GR,
+from space_ti.kernels.state import (C_DT, C_PROX, C_RADIUS, C_WHEEL_BASE, FAR, FREE, P_DN, P_GE, P_GR,
                                     P_V, P_WE, P_WF, P_WN, P_WO, P_WRHO, P_WT, PROX_RAYS)
-from space_ti.kernels.neighbours import query_span, slot_of
+from space_ti.kernels.neighbours import bucket_near, query_span, slot_of
 
 vec2 = ti.math.vec2
 
@@ -146,13 +146,10 @@ def reactive_command(st: ti.template(), b: ti.i32, i: ti.i32) -> vec2:
     push = vec2(0.0, 0.0)
     side = vec2(0.0, 0.0)
     x0, x1, y0, y1 = query_span(st, p, dn)
-    size = st.consts[C_BUCKET]
     for by in range(y0, y1 + 1):
-        gy = ti.max(by * size - p.y, 0.0, p.y - (by + 1) * size)
         for bx in range(x0, x1 + 1):
-            gx = ti.max(bx * size - p.x, 0.0, p.x - (bx + 1) * size)
-            if gx * gx + gy * gy >= dn * dn:
-                continue  # a corner bucket of the span lies wholly beyond d_n (d_n spans several buckets)
+            if bucket_near(st, p, bx, by, dn) == 0:
+                continue
             bucket = by * st.bucket_cols + bx
             s = slot_of(st, bucket)
             for q in range(st.hash_start[b, s], st.hash_start[b, s + 1]):

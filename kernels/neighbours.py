@@ -9,6 +9,9 @@ import taichi as ti
 
 from space_ti.kernels.state import C_BUCKET
 
+# Bucket edges and positions are rounded independently; a robot this close outside a bucket still counts.
+NEAR_SLACK = 1e-4
+
 
 @ti.func
 def bucket_xy(st: ti.template(), p):
@@ -41,6 +44,17 @@ def build_hash(st: ti.template(), b: ti.i32):
         s = slot_of(st, st.bucket_of[b, i])
         st.hash_ids[b, st.hash_start[b, s] + st.hash_fill[b, s]] = i
         st.hash_fill[b, s] = st.hash_fill[b, s] + 1
+
+
+@ti.func
+def bucket_near(st: ti.template(), p, bx: ti.i32, by: ti.i32, radius: ti.f32) -> ti.i32:
+    """Whether bucket (bx, by) of a query span may hold a robot within `radius` of p: the span is a
+    rectangle, so its corner buckets often lie wholly beyond the disk and need not be scanned."""
+    size = st.consts[C_BUCKET]
+    gx = ti.max(bx * size - p.x, 0.0, p.x - (bx + 1) * size)
+    gy = ti.max(by * size - p.y, 0.0, p.y - (by + 1) * size)
+    reach = radius + NEAR_SLACK
+    return ti.cast(gx * gx + gy * gy < reach * reach, ti.i32)
 
 
 @ti.func
