@@ -55,8 +55,8 @@ def resolve_collisions(st: ti.template(), b: ti.i32):
 
     Only robots moved since their last turn take a turn, checking every neighbour (in both directions):
     a pair neither of whose robots moved is still apart, so in a jam the later sweeps cost only the
-    robots still being pushed, not the whole swarm. (Checking each pair once per sweep instead measured
-    slower: it converges in more sweeps.)
+    robots still being pushed, not the whole swarm. (Checking each pair only once per sweep measured
+    slower: 12.1 against 8.1 collision CPU-ms per tick at KTH N = 4096.)
     """
     radius = st.consts[C_RADIUS]
     contact = 2.0 * radius

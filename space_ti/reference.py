@@ -16,10 +16,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-UNKNOWN, FREE, OBSTACLE = 0, 1, 2
-FAR = 1 << 30
-PROX_RAYS = 24
-COLLISION_SWEEPS = 12
+from space_ti.kernels.physics import SETTLED
+from space_ti.kernels.state import COLLISION_SWEEPS, FAR, FREE, OBSTACLE, PROX_RAYS, UNKNOWN
+
 f32 = np.float32
 
 
@@ -338,28 +337,32 @@ def push_out_of_walls(s: RefState, p: list) -> float:
 
 
 def resolve_collisions(s: RefState) -> None:
-    """Gauss-Seidel projection of robot pairs and walls, visiting pairs in the kernel's order: robots by
-    id, each robot's neighbours bucket row by bucket row, in id order within a bucket (buckets fixed at the
-    start, as the kernel's hash is)."""
+    """Gauss-Seidel projection of robot pairs and walls in the kernel's order: robots by id, a turn only for
+    a robot moved since its last one, its neighbours (in both directions) bucket row by bucket row, in id
+    order within a bucket (buckets fixed at the start, as the kernel's hash is)."""
     contact = 2 * s.radius
     pos = s.pos.astype(np.float64).tolist()
     bx, by = buckets(s, s.pos)
     reach = math.ceil(contact / s.bucket)
     order = np.lexsort((np.arange(s.robots), bx, by))
     key = list(zip(by[order].tolist(), bx[order].tolist(), order.tolist()))
+    unsettled = [True] * s.robots
     for _ in range(COLLISION_SWEEPS):
         worst = 0.0
         for i in range(s.robots):
+            if not unsettled[i]:
+                continue
+            unsettled[i] = moved = False
             px, py = pos[i]
             ix = max(math.floor(px / s.bucket), 0)
             iy = max(math.floor(py / s.bucket), 0)
             x0, x1 = max(ix - reach, 0), min(ix + reach, s.bucket_cols - 1)
             y0, y1 = max(iy - reach, 0), iy + reach
             for ky, kx, j in key:
-                if j > i and y0 <= ky <= y1 and x0 <= kx <= x1:
+                if j != i and y0 <= ky <= y1 and x0 <= kx <= x1:
                     rx, ry = pos[j][0] - pos[i][0], pos[j][1] - pos[i][1]
                     d = math.hypot(rx, ry)
-                    if d < contact:
+                    if d < contact - SETTLED:
                         worst = max(worst, contact - d)
                         nx, ny = (rx / d, ry / d) if d > 1e-9 else (1.0, 0.0)
                         half = 0.5 * (contact - d)
@@ -367,7 +370,11 @@ def resolve_collisions(s: RefState) -> None:
                         pos[i][1] -= half * ny
                         pos[j][0] += half * nx
                         pos[j][1] += half * ny
-            worst = max(worst, push_out_of_walls(s, pos[i]))
+                        unsettled[j] = moved = True
+            deepest = push_out_of_walls(s, pos[i])
+            worst = max(worst, deepest)
+            if moved or deepest > SETTLED:
+                unsettled[i] = True
         if worst <= s.tol:
             break
     s.pos = np.array(pos, f32).reshape(-1, 2)

@@ -42,8 +42,8 @@ def test_every_phase_matches_the_reference(phases):
         visible = R.sense(ref)
         np.testing.assert_array_equal(st.known.to_numpy()[0], ref.known)
         assert int(st.covered.to_numpy()[0]) == ref.covered
-        for i, cells in enumerate(visible):
-            np.testing.assert_array_equal(sim.visible_cells(i), np.sort(cells))
+        for got, cells in zip(sim.visible_cells(), visible, strict=True):
+            np.testing.assert_array_equal(got, np.sort(cells))
 
         phases.deposit(st)
         R.deposit_and_evaporate(ref, visible)
@@ -84,6 +84,23 @@ def test_every_phase_matches_the_reference(phases):
         assert st.cover_curve.to_numpy()[0, t] == m["covered"]
         assert st.path_curve.to_numpy()[0, t] == pytest.approx(m["path"], rel=1e-5)
         assert sim.tick_of() == t
+
+
+def test_collisions_in_a_crowd_match_the_reference(phases):
+    """The phase test above rarely meets an overlap; here the start lattice is squeezed to 70 % around
+    its centre, so dozens of pairs overlap and the solver's visiting order matters."""
+    sim = make_sim(warm=0)
+    st = sim.state
+    pos = st.pos.to_numpy()[0].astype(np.float64)
+    centre = pos.mean(axis=0)
+    st.pos.from_numpy((centre + 0.7 * (pos - centre))[None].astype(np.float32))
+    phases.neighbours(st)
+    ref = R.from_simulation(sim)
+    d = np.linalg.norm(ref.pos[None].astype(np.float64) - ref.pos[:, None], axis=-1)
+    assert np.triu(d < 2 * ref.radius, k=1).sum() > 50
+    phases.collisions(st)
+    R.resolve_collisions(ref)
+    np.testing.assert_allclose(st.pos.to_numpy()[0], ref.pos, atol=1e-5)
 
 
 def test_stage_kernels_in_order_are_the_fused_tick(phases):
