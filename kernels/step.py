@@ -59,7 +59,7 @@ def tick(st: ti.template(), method: ti.template(), b: ti.i32, t: ti.i32):
     and builds the fields without moving: the start shares the tick's phases, so it adds no kernel to
     parse and compile."""
     if t >= 0:
-        # sense -> deposit -> evaporate (lazy)
+        # sense -> deposit -> evaporate (implicit in the scaled fields)
         sense_and_deposit(st, b, t)
         # fields (D_f every T_f ticks, plus whatever the method keeps)
         update_fields(st, method, b, t)

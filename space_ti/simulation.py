@@ -289,11 +289,12 @@ class Simulation:
         return field_now(val, st.rho_base.to_numpy()[env], st.pow_r.to_numpy()[env], self.config.gamma_rho,
                          self.tick_of(env))
 
-    def visible_cells(self, robot: int, env: int = 0) -> np.ndarray:
-        """The free cells robot `robot` saw at its last sensing (flat indices, increasing)."""
-        n = int(self.state.vis_n.to_numpy()[env, robot])
-        runs = self.state.vis_run.to_numpy()[env, robot, :n]
-        return np.concatenate([np.arange(s, s + length) for s, length in runs] or [np.zeros(0, int)])
+    def visible_cells(self, env: int = 0) -> list[np.ndarray]:
+        """Per robot, the free cells it saw at its last sensing (flat indices, increasing)."""
+        counts = self.state.vis_n.to_numpy()[env]
+        runs = self.state.vis_run.to_numpy()[env]
+        return [np.concatenate([np.arange(s, s + length) for s, length in runs[i, :n]] or [np.zeros(0, int)])
+                for i, n in enumerate(counts)]
 
     def density_on_map(self, env: int = 0) -> np.ndarray:
         """rho sampled at every occupancy cell's centre, (H, W)."""

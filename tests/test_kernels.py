@@ -263,7 +263,7 @@ def test_scaled_fields_equal_an_eager_run():
     for _ in range(30):
         pos = st.pos.to_numpy()[0]
         sim.step(1)
-        d = np.bincount(np.concatenate([sim.visible_cells(i) for i in range(st.robots)]), minlength=phi.size)
+        d = np.bincount(np.concatenate(sim.visible_cells()), minlength=phi.size)
         phi = ge * (phi + d)
         rho = gr * (rho + np.bincount(R.density_cell_of(ref, pos), minlength=rho.size))
     np.testing.assert_allclose(sim.explore_field().reshape(-1), phi, rtol=1e-5, atol=1e-6)

@@ -75,8 +75,7 @@ def test_live_decay_change_keeps_the_fields_and_decays_at_the_new_rate(plan):
     seen = sim.known_map() != 0
     sim.step(1)
     fresh = np.zeros(phi.shape, bool)
-    for i in range(ROBOTS):
-        fresh.reshape(-1)[sim.visible_cells(i)] = True
+    fresh.reshape(-1)[np.concatenate(sim.visible_cells())] = True
     old = seen & ~fresh  # cells with no deposit this tick: only the new decay acts on them
     assert old.sum() > 100
     np.testing.assert_allclose(sim.explore_field()[old], 0.5 * phi[old], rtol=1e-5)
