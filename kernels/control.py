@@ -10,8 +10,8 @@ import taichi as ti
 
 from space_ti.kernels.pheromone import field_value
 from space_ti.kernels.sensing import cell_of, density_cell_of
-from space_ti.kernels.state import (C_DT, C_PROX, C_RADIUS, C_WHEEL_BASE, FAR, FREE, P_DN, P_GE, P_GR,
-                                    P_V, P_WE, P_WF, P_WN, P_WO, P_WRHO, P_WT, PROX_RAYS)
+from space_ti.kernels.state import (C_DT, C_PROX, C_RADIUS, C_WHEEL_BASE, D_BUCKET_COLS, D_DH, D_DW, D_W, FAR,
+                                    FREE, P_DN, P_GE, P_GR, P_V, P_WE, P_WF, P_WN, P_WO, P_WRHO, P_WT, PROX_RAYS)
 from space_ti.kernels.neighbours import bucket_near, query_span, slot_of
 
 vec2 = ti.math.vec2
@@ -30,7 +30,7 @@ def unit(v) -> vec2:
 def distance_gradient(st: ti.template(), b: ti.i32, c: ti.i32) -> vec2:
     """Gradient of D_f; a robot on a cell outside the BFS domain (the thin rim by a wall) reads its
     neighbours as if the wavefront had taken one more step onto its cell."""
-    W = st.width
+    W = st.dims[D_W]
     e, w, n, s = st.dist[b, c + 1], st.dist[b, c - 1], st.dist[b, c + W], st.dist[b, c - W]
     d0 = st.dist[b, c]
     if d0 >= FAR:
@@ -50,7 +50,7 @@ def distance_gradient(st: ti.template(), b: ti.i32, c: ti.i32) -> vec2:
 @ti.func
 def explore_gradient(st: ti.template(), b: ti.i32, c: ti.i32, t: ti.i32) -> vec2:
     """Gradient of phi_e on the occupancy grid; cells not known to be free are flat."""
-    W = st.width
+    W = st.dims[D_W]
     gamma = st.params[b, P_GE]
     v0 = field_value(st.phi_v, st.phi_base, st.pow_e, b, c, t, gamma)
     nb = ti.Vector([v0, v0, v0, v0])
@@ -64,7 +64,7 @@ def explore_gradient(st: ti.template(), b: ti.i32, c: ti.i32, t: ti.i32) -> vec2
 @ti.func
 def density_gradient(st: ti.template(), b: ti.i32, p, t: ti.i32) -> vec2:
     """Gradient of rho on the density grid; cells outside the map or without free space are flat."""
-    Wd, Hd = st.density_width, st.density_height
+    Wd, Hd = st.dims[D_DW], st.dims[D_DH]
     c = density_cell_of(st, p)
     cy = c // Wd
     cx = c - cy * Wd
@@ -150,7 +150,7 @@ def reactive_command(st: ti.template(), b: ti.i32, i: ti.i32) -> vec2:
         for bx in range(x0, x1 + 1):
             if bucket_near(st, p, bx, by, dn) == 0:
                 continue
-            bucket = by * st.bucket_cols + bx
+            bucket = by * st.dims[D_BUCKET_COLS] + bx
             s = slot_of(st, bucket)
             for q in range(st.hash_start[b, s], st.hash_start[b, s + 1]):
                 j = st.hash_ids[b, q]

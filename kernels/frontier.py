@@ -2,7 +2,7 @@
 
 import taichi as ti
 
-from space_ti.kernels.state import FAR, FREE, UNKNOWN
+from space_ti.kernels.state import D_H, D_W, FAR, FREE, UNKNOWN
 
 
 @ti.func
@@ -17,9 +17,9 @@ def frontier_bfs(st: ti.template(), b: ti.i32):
     A serial FIFO queue: on the CPU one pass over the queue beats a launch per wavefront level, and the
     environments of a batch run in parallel. Free cells are never on the map border, so c±1, c±W exist.
     """
-    W = st.width
+    W = st.dims[D_W]
     tail = 0
-    for c in range(st.width * st.height):
+    for c in range(st.dims[D_W] * st.dims[D_H]):
         d = FAR
         if traversable(st, b, c) == 1:
             if (st.known[b, c - 1] == UNKNOWN or st.known[b, c + 1] == UNKNOWN

@@ -4,7 +4,8 @@ from integers and fixed-order sums."""
 import taichi as ti
 
 from space_ti.kernels.neighbours import query_span, slot_of
-from space_ti.kernels.state import C_CONTACT, C_DT, C_RADIUS, C_STOP_AT_TARGET, C_TARGET_CELLS
+from space_ti.kernels.state import (C_CONTACT, C_DT, C_RADIUS, C_STOP_AT_TARGET, C_TARGET_CELLS, D_BUCKET_COLS, D_H,
+                                     D_W)
 
 
 @ti.func
@@ -17,9 +18,9 @@ def near_wall(st: ti.template(), b: ti.i32, i: ti.i32, reach: ti.f32) -> ti.i32:
     hit = 0
     for oy in range(-span, span + 1):
         for ox in range(-span, span + 1):
-            x = ti.min(ti.max(cx + ox, 0), st.width - 1)
-            y = ti.min(ti.max(cy + oy, 0), st.height - 1)
-            if st.occ[y * st.width + x] == 1:
+            x = ti.min(ti.max(cx + ox, 0), st.dims[D_W] - 1)
+            y = ti.min(ti.max(cy + oy, 0), st.dims[D_H] - 1)
+            if st.occ[y * st.dims[D_W] + x] == 1:
                 lo = ti.math.vec2(x * cell, y * cell)
                 if (p - ti.min(ti.max(p, lo), lo + cell)).norm() < reach:
                     hit = 1
@@ -40,7 +41,7 @@ def measure(st: ti.template(), b: ti.i32, t: ti.i32):
         x0, x1, y0, y1 = query_span(st, p, contact)
         for by in range(y0, y1 + 1):
             for bx in range(x0, x1 + 1):
-                bucket = by * st.bucket_cols + bx
+                bucket = by * st.dims[D_BUCKET_COLS] + bx
                 s = slot_of(st, bucket)
                 for q in range(st.hash_start[b, s], st.hash_start[b, s + 1]):
                     j = st.hash_ids[b, q]

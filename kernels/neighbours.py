@@ -7,7 +7,7 @@ invent a neighbour. Building is O(N + table) per environment and serial, hence d
 
 import taichi as ti
 
-from space_ti.kernels.state import C_BUCKET
+from space_ti.kernels.state import C_BUCKET, D_BUCKET_COLS
 
 # Bucket edges and positions are rounded independently; a robot this close outside a bucket still counts.
 NEAR_SLACK = 1e-4
@@ -30,7 +30,7 @@ def build_hash(st: ti.template(), b: ti.i32):
         st.hash_fill[b, s] = 0
     for i in range(st.robots):
         bx, by = bucket_xy(st, st.pos[b, i])
-        bucket = by * st.bucket_cols + bx
+        bucket = by * st.dims[D_BUCKET_COLS] + bx
         st.bucket_of[b, i] = bucket
         s = slot_of(st, bucket)
         st.hash_fill[b, s] = st.hash_fill[b, s] + 1
@@ -62,4 +62,4 @@ def query_span(st: ti.template(), p, radius: ti.f32):
     """Bucket rectangle (x0, x1, y0, y1), inclusive, that holds every robot within `radius` of p."""
     bx, by = bucket_xy(st, p)
     reach = ti.cast(ti.ceil(radius / st.consts[C_BUCKET]), ti.i32)
-    return ti.max(bx - reach, 0), ti.min(bx + reach, st.bucket_cols - 1), ti.max(by - reach, 0), by + reach
+    return ti.max(bx - reach, 0), ti.min(bx + reach, st.dims[D_BUCKET_COLS] - 1), ti.max(by - reach, 0), by + reach

@@ -6,7 +6,7 @@ Robots are visited in id order and every push is applied at once, so the result 
 import taichi as ti
 
 from space_ti.kernels.neighbours import query_span, slot_of
-from space_ti.kernels.state import C_RADIUS, C_TOL, COLLISION_SWEEPS
+from space_ti.kernels.state import C_RADIUS, C_TOL, COLLISION_SWEEPS, D_BUCKET_COLS, D_H, D_W
 
 vec2 = ti.math.vec2
 # An overlap this small (0.1 mm, far below the tolerance, above float32 rounding of positions tens of
@@ -26,9 +26,9 @@ def push_out_of_walls(st: ti.template(), b: ti.i32, i: ti.i32) -> ti.f32:
     deepest = 0.0
     for oy in range(-span, span + 1):
         for ox in range(-span, span + 1):
-            x = ti.min(ti.max(cx + ox, 0), st.width - 1)
-            y = ti.min(ti.max(cy + oy, 0), st.height - 1)
-            if st.occ[y * st.width + x] == 1:
+            x = ti.min(ti.max(cx + ox, 0), st.dims[D_W] - 1)
+            y = ti.min(ti.max(cy + oy, 0), st.dims[D_H] - 1)
+            if st.occ[y * st.dims[D_W] + x] == 1:
                 lo = vec2(x * cell, y * cell)
                 q = ti.min(ti.max(p, lo), lo + cell)
                 rel = p - q
@@ -72,7 +72,7 @@ def resolve_collisions(st: ti.template(), b: ti.i32):
             x0, x1, y0, y1 = query_span(st, st.pos[b, i], contact)
             for by in range(y0, y1 + 1):
                 for bx in range(x0, x1 + 1):
-                    bucket = by * st.bucket_cols + bx
+                    bucket = by * st.dims[D_BUCKET_COLS] + bx
                     s = slot_of(st, bucket)
                     for q in range(st.hash_start[b, s], st.hash_start[b, s + 1]):
                         j = st.hash_ids[b, q]

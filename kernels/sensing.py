@@ -3,23 +3,23 @@
 import taichi as ti
 
 from space_ti.kernels.pheromone import deposit_weight, rebase_if_due
-from space_ti.kernels.state import C_DENSITY_CELL, FREE, OBSTACLE, P_GE, P_GR, UNKNOWN
+from space_ti.kernels.state import C_DENSITY_CELL, D_DH, D_DW, D_H, D_W, FREE, OBSTACLE, P_GE, P_GR, UNKNOWN
 
 
 @ti.func
 def cell_of(st: ti.template(), p) -> ti.i32:
     inv = 1.0 / st.consts[1]
-    cx = ti.min(ti.max(ti.cast(ti.floor(p.x * inv), ti.i32), 0), st.width - 1)
-    cy = ti.min(ti.max(ti.cast(ti.floor(p.y * inv), ti.i32), 0), st.height - 1)
-    return cy * st.width + cx
+    cx = ti.min(ti.max(ti.cast(ti.floor(p.x * inv), ti.i32), 0), st.dims[D_W] - 1)
+    cy = ti.min(ti.max(ti.cast(ti.floor(p.y * inv), ti.i32), 0), st.dims[D_H] - 1)
+    return cy * st.dims[D_W] + cx
 
 
 @ti.func
 def density_cell_of(st: ti.template(), p) -> ti.i32:
     inv = 1.0 / st.consts[C_DENSITY_CELL]
-    cx = ti.min(ti.max(ti.cast(ti.floor(p.x * inv), ti.i32), 0), st.density_width - 1)
-    cy = ti.min(ti.max(ti.cast(ti.floor(p.y * inv), ti.i32), 0), st.density_height - 1)
-    return cy * st.density_width + cx
+    cx = ti.min(ti.max(ti.cast(ti.floor(p.x * inv), ti.i32), 0), st.dims[D_DW] - 1)
+    cy = ti.min(ti.max(ti.cast(ti.floor(p.y * inv), ti.i32), 0), st.dims[D_DH] - 1)
+    return cy * st.dims[D_DW] + cx
 
 
 @ti.func
@@ -29,7 +29,7 @@ def through(st: ti.template(), b: ti.i32, p: ti.i32, dy: ti.i32, dx: ti.i32, pdy
     a diagonal step does not slip between two walls touching at a corner."""
     seen = ti.cast(st.scratch[b, p], ti.i32)
     if seen == 1 and dy != pdy and dx != pdx:
-        W = st.width
+        W = st.dims[D_W]
         if st.occ[(cy + pdy) * W + cx + dx] == 1 and st.occ[(cy + dy) * W + cx + pdx] == 1:
             seen = 0
     return seen
@@ -44,7 +44,7 @@ def refresh_visibility(st: ti.template(), b: ti.i32, i: ti.i32, c0: ti.i32):
     """
     # Each disk entry and grid cell is loaded once and `covered` is summed locally: in the fused tick the
     # optimiser does not merge repeated accesses by itself.
-    W = st.width
+    W = st.dims[D_W]
     cy = c0 // W
     cx = c0 - cy * W
     added = 0
@@ -110,8 +110,8 @@ def prepare_deposits(st: ti.template(), b: ti.i32, t: ti.i32) -> ti.math.vec2:
     """Rebase the fields if due; the weights of tick t's unit deposits (explore, density)."""
     ge = st.params[b, P_GE]
     gr = st.params[b, P_GR]
-    rebase_if_due(st.phi_v, st.phi_base, st.pow_e, b, t, ge, st.width * st.height)
-    rebase_if_due(st.rho_v, st.rho_base, st.pow_r, b, t, gr, st.density_width * st.density_height)
+    rebase_if_due(st.phi_v, st.phi_base, st.pow_e, b, t, ge, st.dims[D_W] * st.dims[D_H])
+    rebase_if_due(st.rho_v, st.rho_base, st.pow_r, b, t, gr, st.dims[D_DW] * st.dims[D_DH])
     return ti.math.vec2(deposit_weight(st.phi_base, st.pow_e, b, t, ge),
                         deposit_weight(st.rho_base, st.pow_r, b, t, gr))
 

@@ -1,7 +1,10 @@
 """All simulation state, in Taichi fields with the batch (environment) dimension first.
 
-One `SwarmState` holds B environments of one map with N robots each. Fields are allocated through a
-FieldsBuilder so a state can be freed (`destroy`) when a sweep moves on to another map size.
+One `SwarmState` holds B environments of one map with N robots each. Grids are sized to a capacity
+class, not to the map, and the map's dimensions are read from the `dims` field: compiled kernels depend
+on a field's shape, and compiling the fused tick costs seconds, so maps of one class share the state and
+its kernels (`load_map` swaps the map in). Fields are allocated through a FieldsBuilder so a state can be
+freed (`destroy`).
 Parameters that may change while running (sliders) live in the `params` field, per environment;
 constants fixed for the life of a state live in `consts`.
 """
@@ -20,6 +23,10 @@ FAR = 1 << 30  # frontier distance of a cell no frontier can be reached from
 # Hot parameters: columns of `params[b, :]`, written from Python, read every tick.
 P_V, P_DN, P_WN, P_WO, P_WF, P_WE, P_WRHO, P_GE, P_GR, P_WT, P_PERSIST = range(11)
 NUM_PARAMS = 11
+
+# Dimensions of the loaded map, in cells: entries of `dims[:]`.
+D_W, D_H, D_DW, D_DH, D_BUCKET_COLS = range(5)
+NUM_DIMS = 5
 
 # Constants of a state: columns of `consts[:]`.
 (C_RADIUS, C_CELL, C_DT, C_WHEEL_BASE, C_PROX, C_CONTACT, C_TOL, C_BUCKET, C_FIELD_PERIOD,
@@ -87,6 +94,12 @@ def disk_rows(disk: np.ndarray) -> tuple[np.ndarray, np.ndarray, int]:
     return rows, order, int(((counts + 1) // 2).sum())
 
 
+def cell_capacity(cells: int) -> int:
+    """The capacity class of a grid of `cells` cells: the next power of two (at least 1024), so maps of
+    one class share compiled kernels and a map wastes less than half of its grid fields."""
+    return max(1024, 1 << (int(cells) - 1).bit_length())
+
+
 def wall_clearance(occ: np.ndarray) -> np.ndarray:
     """A lower bound, in cells, on the distance from any point of a cell to the nearest wall cell: the exact
     centre-to-centre distance less a cell diagonal. Kernels use it to skip wall tests far from walls."""
@@ -98,21 +111,17 @@ def wall_clearance(occ: np.ndarray) -> np.ndarray:
 
 @ti.data_oriented
 class SwarmState:
-    def __init__(self, envs: int, robots: int, occ: np.ndarray, cspace: np.ndarray, reach: np.ndarray,
-                 density_free: np.ndarray, disk: np.ndarray, max_ticks: int, bucket_cols: int,
+    def __init__(self, envs: int, robots: int, cells: int, density_cells: int, disk: np.ndarray, max_ticks: int,
                  record_chunk: int = 0):
+        """Fields for B environments of N robots on grids of up to `cells` (and `density_cells`) cells;
+        `load_map` puts a map in."""
         B, N = envs, robots
-        H, W = occ.shape
         K = disk.shape[0]
         rows, _, runs = disk_rows(disk)
-        self.envs, self.robots, self.height, self.width, self.disk_size = B, N, H, W, K
+        self.envs, self.robots, self.disk_size = B, N, K
+        self.cells, self.density_cells = cells, density_cells
         self.disk_row_count = rows.shape[0]
-        # The density field lives on a coarser grid whose cell is the personal-space scale: a robot count
-        # per 0.1 m cell would only ever see neighbours that already touch.
-        Hd, Wd = density_free.shape
-        self.density_height, self.density_width = Hd, Wd
         self.max_ticks = max_ticks
-        self.bucket_cols = bucket_cols
         self.hash_size = max(64, 1 << int(np.ceil(np.log2(4 * N))))
         self.record_chunk = record_chunk
         # Taichi's CPU backend runs a parallel loop of fewer than about a thousand iterations on one thread;
@@ -127,12 +136,15 @@ class SwarmState:
             return f
 
         # The map, shared by all environments.
-        # Grids are flat (row-major, y up): neighbours are c +- 1 and c +- W.
-        self.occ = place(ti.u8, (H * W,))
-        self.cspace = place(ti.u8, (H * W,))
-        self.reach = place(ti.u8, (H * W,))
-        self.density_free = place(ti.u8, (Hd * Wd,))
-        self.clearance = place(ti.f32, (H * W,))
+        # Grids are flat (row-major, y up): neighbours are c +- 1 and c +- W, with W = dims[D_W].
+        # The density field lives on a coarser grid whose cell is the personal-space scale: a robot count
+        # per 0.1 m cell would only ever see neighbours that already touch.
+        self.dims = place(ti.i32, (NUM_DIMS,))
+        self.occ = place(ti.u8, (cells,))
+        self.cspace = place(ti.u8, (cells,))
+        self.reach = place(ti.u8, (cells,))
+        self.density_free = place(ti.u8, (density_cells,))
+        self.clearance = place(ti.f32, (cells,))
         self.disk = place(ti.i32, (K, 8))
         self.disk_rows = place(ti.i32, (rows.shape[0], 3))
         self.disk_order = place(ti.i32, (K,))
@@ -144,14 +156,14 @@ class SwarmState:
         self.params = place(ti.f32, (B, NUM_PARAMS))
         self.pow_e = place(ti.f32, (B, POW_TABLE))
         self.pow_r = place(ti.f32, (B, POW_TABLE))
-        self.known = place(ti.i8, (B, H * W))
+        self.known = place(ti.i8, (B, cells))
         # Scaled by gamma^(tick - base); see kernels/pheromone.py.
-        self.phi_v = place(ti.f32, (B, H * W))
+        self.phi_v = place(ti.f32, (B, cells))
         self.phi_base = place(ti.i32, (B,))
-        self.rho_v = place(ti.f32, (B, Hd * Wd))
+        self.rho_v = place(ti.f32, (B, density_cells))
         self.rho_base = place(ti.i32, (B,))
-        self.dist = place(ti.i32, (B, H * W))
-        self.queue = place(ti.i32, (B, H * W))
+        self.dist = place(ti.i32, (B, cells))
+        self.queue = place(ti.i32, (B, cells))
         self.scratch = place(ti.u8, (B, K))
         self.covered = place(ti.i32, (B,))
         self.cover_curve = place(ti.i32, (B, max_ticks + 1))
@@ -177,16 +189,30 @@ class SwarmState:
         self.unsettled = place(ti.i32, (B, N))  # the collision solver's: moved since its last turn
         self.record = place(ti.f32, (B, max(1, record_chunk), N), 3)
         self._tree = fb.finalize()
-
-        self.load_map(occ, cspace, reach, density_free, disk)
+        self.map_shape = self.density_shape = (0, 0)
 
     def load_map(self, occ: np.ndarray, cspace: np.ndarray, reach: np.ndarray, density_free: np.ndarray,
-                 disk: np.ndarray) -> None:
-        self.density_free.from_numpy(density_free.reshape(-1).astype(np.uint8))
-        self.occ.from_numpy(occ.reshape(-1).astype(np.uint8))
-        self.clearance.from_numpy(wall_clearance(occ.reshape(self.height, self.width)).reshape(-1))
-        self.cspace.from_numpy(cspace.reshape(-1).astype(np.uint8))
-        self.reach.from_numpy(reach.reshape(-1).astype(np.uint8))
+                 disk: np.ndarray, bucket_cols: int) -> None:
+        """Put a map in (its grids, sensing disk and hash width); the rest of the state is left to `clear`."""
+        H, W = occ.shape
+        Hd, Wd = density_free.shape
+        if H * W > self.cells or Hd * Wd > self.density_cells or disk.shape[0] != self.disk_size:
+            raise ValueError(f"a {W} x {H} map does not fit a state of {self.cells} cells")
+        self.map_shape, self.density_shape = (H, W), (Hd, Wd)
+        dims = np.zeros(NUM_DIMS, np.int32)
+        dims[[D_W, D_H, D_DW, D_DH, D_BUCKET_COLS]] = W, H, Wd, Hd, bucket_cols
+        self.dims.from_numpy(dims)
+
+        def grid(values: np.ndarray, size: int, dtype) -> np.ndarray:
+            out = np.zeros(size, dtype)
+            out[: values.size] = values.reshape(-1)
+            return out
+
+        self.density_free.from_numpy(grid(density_free, self.density_cells, np.uint8))
+        self.occ.from_numpy(grid(occ, self.cells, np.uint8))
+        self.clearance.from_numpy(grid(wall_clearance(occ), self.cells, np.float32))
+        self.cspace.from_numpy(grid(cspace, self.cells, np.uint8))
+        self.reach.from_numpy(grid(reach, self.cells, np.uint8))
         self.disk.from_numpy(disk)
         rows, order, _ = disk_rows(disk)
         self.disk_rows.from_numpy(rows)

@@ -17,7 +17,7 @@ from space_ti.kernels.pheromone import rebase
 from space_ti.kernels.physics import resolve_collisions
 from space_ti.kernels.rng import STREAM_HEADING, STREAM_PLACEMENT, uniform
 from space_ti.kernels.sensing import sense_and_deposit
-from space_ti.kernels.state import C_CONTACT, C_DT, C_FIELD_PERIOD, P_GE, P_GR, UNKNOWN
+from space_ti.kernels.state import C_CONTACT, C_DT, C_FIELD_PERIOD, D_DH, D_DW, D_H, D_W, P_GE, P_GR, UNKNOWN
 
 
 @ti.func
@@ -85,10 +85,10 @@ def tick(st: ti.template(), method: ti.template(), b: ti.i32, t: ti.i32):
 def clear(st: ti.template()):
     """Everything a run accumulates back to its start: one launch instead of a fill per field, since every
     kernel costs start-up time to parse and compile."""
-    for b, c in ti.ndrange(st.envs, st.width * st.height):
+    for b, c in ti.ndrange(st.envs, st.dims[D_W] * st.dims[D_H]):
         st.known[b, c] = ti.cast(UNKNOWN, ti.i8)
         st.phi_v[b, c] = 0.0
-    for b, c in ti.ndrange(st.envs, st.density_width * st.density_height):
+    for b, c in ti.ndrange(st.envs, st.dims[D_DW] * st.dims[D_DH]):
         st.rho_v[b, c] = 0.0
     for b, t in ti.ndrange(st.envs, st.max_ticks + 1):
         st.cover_curve[b, t] = 0
@@ -114,8 +114,8 @@ def rebase_fields(st: ti.template()):
     """Bring both fields' bases to the present, so the decays can change without changing any value."""
     for b in range(st.envs):
         t = st.tick[b]
-        rebase(st.phi_v, st.phi_base, st.pow_e, b, t, st.params[b, P_GE], st.width * st.height)
-        rebase(st.rho_v, st.rho_base, st.pow_r, b, t, st.params[b, P_GR], st.density_width * st.density_height)
+        rebase(st.phi_v, st.phi_base, st.pow_e, b, t, st.params[b, P_GE], st.dims[D_W] * st.dims[D_H])
+        rebase(st.rho_v, st.rho_base, st.pow_r, b, t, st.params[b, P_GR], st.dims[D_DW] * st.dims[D_DH])
 
 
 @ti.kernel

@@ -72,24 +72,26 @@ def from_simulation(sim, env: int = 0) -> RefState:
     st = sim.state
     c = st.consts.to_numpy()
     p = st.params.to_numpy()[env]
+    (H, W), (Hd, Wd) = st.map_shape, st.density_shape
+    cells, dcells = H * W, Hd * Wd  # the state's grids may be larger than the map (a capacity class)
     names = dict(v=S.P_V, d_n=S.P_DN, w_n=S.P_WN, w_o=S.P_WO, w_f=S.P_WF, w_e=S.P_WE, w_rho=S.P_WRHO,
                  gamma_e=S.P_GE, gamma_rho=S.P_GR, w_t=S.P_WT)
     return RefState(
-        occ=st.occ.to_numpy(), cspace=st.cspace.to_numpy(), reach=st.reach.to_numpy(),
-        height=st.height, width=st.width, disk=st.disk.to_numpy(),
-        density_free=st.density_free.to_numpy(), density_height=st.density_height,
-        density_width=st.density_width, density_cell=float(c[S.C_DENSITY_CELL]),
+        occ=st.occ.to_numpy()[:cells], cspace=st.cspace.to_numpy()[:cells], reach=st.reach.to_numpy()[:cells],
+        height=H, width=W, disk=st.disk.to_numpy(),
+        density_free=st.density_free.to_numpy()[:dcells], density_height=Hd,
+        density_width=Wd, density_cell=float(c[S.C_DENSITY_CELL]),
         cell=float(c[S.C_CELL]), radius=float(c[S.C_RADIUS]), dt=float(c[S.C_DT]),
         wheel_base=float(c[S.C_WHEEL_BASE]), prox=float(c[S.C_PROX]), clearance=float(c[S.C_CONTACT]),
-        tol=float(c[S.C_TOL]), bucket=float(c[S.C_BUCKET]), bucket_cols=st.bucket_cols,
+        tol=float(c[S.C_TOL]), bucket=float(c[S.C_BUCKET]), bucket_cols=int(st.dims.to_numpy()[S.D_BUCKET_COLS]),
         field_period=int(c[S.C_FIELD_PERIOD]),
         params={k: float(p[col]) for k, col in names.items()},
-        known=st.known.to_numpy()[env].copy(),
-        phi=field_now(st.phi_v.to_numpy()[env], st.phi_base.to_numpy()[env], st.pow_e.to_numpy()[env],
+        known=st.known.to_numpy()[env, :cells].copy(),
+        phi=field_now(st.phi_v.to_numpy()[env, :cells], st.phi_base.to_numpy()[env], st.pow_e.to_numpy()[env],
                       p[S.P_GE], sim.tick_of(env)),
-        rho=field_now(st.rho_v.to_numpy()[env], st.rho_base.to_numpy()[env], st.pow_r.to_numpy()[env],
+        rho=field_now(st.rho_v.to_numpy()[env, :dcells], st.rho_base.to_numpy()[env], st.pow_r.to_numpy()[env],
                       p[S.P_GR], sim.tick_of(env)),
-        dist=st.dist.to_numpy()[env].copy(), covered=int(st.covered.to_numpy()[env]),
+        dist=st.dist.to_numpy()[env, :cells].copy(), covered=int(st.covered.to_numpy()[env]),
         tick=sim.tick_of(env),
         pos=st.pos.to_numpy()[env].copy(), theta=st.theta.to_numpy()[env].copy(),
         vel=st.vel.to_numpy()[env].copy(), guide=st.guide.to_numpy()[env].copy(),

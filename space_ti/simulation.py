@@ -21,6 +21,7 @@ from space_ti.scenes import Scene
 # Bytes per grid cell and environment: known, phi, D_f, BFS queue.
 BYTES_PER_CELL = 1 + 4 + 4 + 4
 BYTES_PER_TICK = 4 * 4  # the four per-tick curves
+RECORD_CHUNK = 256  # ticks of poses a recording simulation copies out per launch
 
 
 def memory_limit() -> int:
@@ -61,11 +62,33 @@ def layout_of(plan, radius: float) -> Layout:
     return Layout(cspace, reach, start, int(reach.sum()))
 
 
+def bucket_size(cfg: SimConfig) -> float:
+    """Spatial-hash bucket side in metres: two robots in non-adjacent buckets cannot touch within a tick."""
+    return 2 * cfg.robot_radius + max(cfg.contact_clearance, 2 * cfg.wheel_speed * cfg.tick) + 0.01
+
+
+def density_shape(map_shape: tuple[int, int], cell: float, density_cell: float) -> tuple[int, int]:
+    H, W = map_shape
+    return int(math.ceil(H * cell / density_cell)), int(math.ceil(W * cell / density_cell))
+
+
+def state_key(envs: int, robots: int, map_shape: tuple[int, int], cfg: SimConfig, method: str,
+              record: bool = False) -> tuple:
+    """What a `SwarmState` and its compiled kernels are made for: (B, N, grid capacity, density capacity,
+    disk size, max ticks, record chunk, method). Simulations with equal keys can share one state, which
+    saves the seconds a compile of the fused tick costs; a sweep keeps tasks of one key on one worker."""
+    from space_ti.kernels import state as S
+
+    Hd, Wd = density_shape(map_shape, cfg.cell_size, cfg.density_cell)
+    disk = S.sensing_disk(cfg.sensing_radius / cfg.cell_size)
+    return (envs, robots, S.cell_capacity(map_shape[0] * map_shape[1]), S.cell_capacity(Hd * Wd),
+            disk.shape[0], cfg.max_ticks, RECORD_CHUNK if record else 0, method)
+
+
 def density_grid(reach: np.ndarray, cell: float, density_cell: float) -> np.ndarray:
     """(Hd, Wd) mask of density cells holding reachable free space; a density cell spans whole
     occupancy cells only when `density_cell` is a multiple of `cell`, else cells are assigned by centre."""
-    H, W = reach.shape
-    Hd, Wd = int(math.ceil(H * cell / density_cell)), int(math.ceil(W * cell / density_cell))
+    Hd, Wd = density_shape(reach.shape, cell, density_cell)
     ys, xs = np.nonzero(reach)
     mask = np.zeros((Hd, Wd), bool)
     mask[np.minimum(((ys + 0.5) * cell / density_cell).astype(int), Hd - 1),
@@ -126,8 +149,10 @@ class Simulation:
         B, N = len(self.seeds), scene.robots
         disk = S.sensing_disk(cfg.sensing_radius / plan.cell)
         self.max_ticks = cfg.max_ticks
-        self.record_chunk = 256 if record else 0
-        need = field_bytes(B, N, H * W, disk.shape[0], self.max_ticks, self.record_chunk)
+        self.record_chunk = RECORD_CHUNK if record else 0
+        key = state_key(B, N, (H, W), cfg, scene.method, record)
+        cells, density_cells = key[2], key[3]
+        need = field_bytes(B, N, cells, disk.shape[0], self.max_ticks, self.record_chunk)
         if need > memory_limit():
             raise SpaceError(f"{plan.name}: {W} x {H} cells, {N} robots, {self.max_ticks} ticks x {B} environments "
                              f"need {need / 2**30:.1f} GiB of fields, more than the {memory_limit() / 2**30:.1f} GiB "
@@ -138,19 +163,16 @@ class Simulation:
         self.method_cls = method_class(scene.method)
 
         # SI -> cells and ticks, here and nowhere else.
-        bucket = 2 * cfg.robot_radius + max(cfg.contact_clearance, 2 * cfg.wheel_speed * cfg.tick) + 0.01
+        bucket = bucket_size(cfg)
         bucket_cols = int(math.ceil(W * plan.cell / bucket)) + 1
         self.density_free = density_grid(self.layout.reach, plan.cell, cfg.density_cell)
-        key = (B, N, H, W, self.density_free.shape, disk.shape[0], self.max_ticks, bucket_cols,
-               self.record_chunk, scene.method)
         reused = _pool.take(key)
         if reused is not None:
             self.state, self.method = reused
-            self.state.load_map(plan.occ, self.layout.cspace, self.layout.reach, self.density_free, disk)
         else:
-            self.state = S.SwarmState(B, N, plan.occ, self.layout.cspace, self.layout.reach, self.density_free,
-                                      disk, self.max_ticks, bucket_cols, self.record_chunk)
+            self.state = S.SwarmState(B, N, cells, density_cells, disk, self.max_ticks, self.record_chunk)
             self.method = self.method_cls(self.state)
+        self.state.load_map(plan.occ, self.layout.cspace, self.layout.reach, self.density_free, disk, bucket_cols)
         self._finalizer = weakref.finalize(self, _pool.give, key, (self.state, self.method))
 
         consts = np.zeros(S.NUM_CONSTS, np.float32)
@@ -260,7 +282,8 @@ class Simulation:
         return self.state.theta.to_numpy()[env]
 
     def _grid(self, field, env: int) -> np.ndarray:
-        return field.to_numpy()[env].reshape(self.scene.plan.occ.shape)
+        shape = self.scene.plan.occ.shape
+        return field.to_numpy()[env, : shape[0] * shape[1]].reshape(shape)
 
     def known_map(self, env: int = 0) -> np.ndarray:
         """(H, W) int8: 0 unknown, 1 free, 2 obstacle."""
@@ -285,7 +308,7 @@ class Simulation:
         from space_ti.kernels.pheromone import field_now
 
         st = self.state
-        val = st.rho_v.to_numpy()[env].reshape(self.density_free.shape)
+        val = st.rho_v.to_numpy()[env, : self.density_free.size].reshape(self.density_free.shape)
         return field_now(val, st.rho_base.to_numpy()[env], st.pow_r.to_numpy()[env], self.config.gamma_rho,
                          self.tick_of(env))
 

@@ -36,7 +36,8 @@ def make_state(occ, robots=N, disk_radius=12.0, bucket=0.25):
     cols = int(math.ceil(occ.shape[1] * CELL / bucket)) + 1
     disk = S.sensing_disk(disk_radius)
     free = np.ones((2, 2), np.uint8)
-    st = S.SwarmState(1, robots, occ, 1 - occ, 1 - occ, free, disk, 8, cols)
+    st = S.SwarmState(1, robots, occ.size, free.size, disk, 8)
+    st.load_map(occ, 1 - occ, 1 - occ, free, disk, cols)
     consts = np.zeros(S.NUM_CONSTS, np.float32)
     consts[S.C_RADIUS], consts[S.C_CELL], consts[S.C_DT], consts[S.C_WHEEL_BASE] = RADIUS, CELL, 0.1, 0.14
     consts[S.C_TOL], consts[S.C_BUCKET], consts[S.C_DENSITY_CELL] = 0.002, bucket, 0.5
@@ -188,7 +189,7 @@ def count_pairs(st: ti.template(), radius: ti.f32) -> ti.i32:
             x0, x1, y0, y1 = query_span(st, p, radius)
             for by in range(y0, y1 + 1):
                 for bx in range(x0, x1 + 1):
-                    bucket = by * st.bucket_cols + bx
+                    bucket = by * st.dims[S.D_BUCKET_COLS] + bx
                     s = slot_of(st, bucket)
                     for q in range(st.hash_start[0, s], st.hash_start[0, s + 1]):
                         j = st.hash_ids[0, q]
@@ -212,7 +213,7 @@ def test_neighbour_pairs_from_the_hash_match_brute_force(grid, rng):
 @ti.kernel
 def deposit_at(st: ti.template(), c: ti.i32, t: ti.i32, times: ti.i32, gamma: ti.f32):
     for _ in range(1):
-        rebase_if_due(st.phi_v, st.phi_base, st.pow_e, 0, t, gamma, st.width * st.height)
+        rebase_if_due(st.phi_v, st.phi_base, st.pow_e, 0, t, gamma, st.dims[S.D_W] * st.dims[S.D_H])
         w = deposit_weight(st.phi_base, st.pow_e, 0, t, gamma)
         for _k in range(times):
             st.phi_v[0, c] += w

@@ -40,7 +40,7 @@ def test_every_phase_matches_the_reference(phases):
         ref = R.from_simulation(sim)
         phases.sensing(st)
         visible = R.sense(ref)
-        np.testing.assert_array_equal(st.known.to_numpy()[0], ref.known)
+        np.testing.assert_array_equal(sim.known_map().reshape(-1), ref.known)
         assert int(st.covered.to_numpy()[0]) == ref.covered
         for got, cells in zip(sim.visible_cells(), visible, strict=True):
             np.testing.assert_array_equal(got, np.sort(cells))
@@ -53,7 +53,7 @@ def test_every_phase_matches_the_reference(phases):
         st.tick.from_numpy(np.array([t - 1], np.int32))
 
         phases.bfs(st)
-        np.testing.assert_array_equal(st.dist.to_numpy()[0], R.frontier_distance(ref.known, ref.cspace, ref.width))
+        np.testing.assert_array_equal(st.dist.to_numpy()[0, : ref.known.size], R.frontier_distance(ref.known, ref.cspace, ref.width))
 
         st.tick.from_numpy(np.array([t], np.int32))  # the copy reads fields at tick t
         ref = R.from_simulation(sim)

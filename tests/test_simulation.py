@@ -48,6 +48,35 @@ def test_same_seed_same_run_other_seed_other_run(plan):
     assert not np.array_equal(t1, t3)
 
 
+def test_maps_of_one_capacity_class_share_a_state_and_nothing_leaks_between_them():
+    """A state pooled from a larger map of the same class runs a smaller map exactly as a fresh state does:
+    the tick reads the map's dimensions, not the grid capacity, and nothing of the last map remains."""
+    from space_ti.maps import procedural_map
+    from space_ti.simulation import state_key
+
+    config = SimConfig(max_time=30.0)
+    small, large = procedural_map(3, width=10.0, height=9.0, rooms=4), procedural_map(4, width=12.0, height=9.0,
+                                                                                   rooms=5)
+    assert small.occ.shape != large.occ.shape
+    assert state_key(2, 5, small.occ.shape, config, "space") == state_key(2, 5, large.occ.shape, config, "space")
+
+    def run(p):
+        sim = Simulation(Scene(p, "space", 5), config, seeds=[1, 2], record=True)
+        sim.run()
+        out = sim.state, json.dumps(sim.all_metrics()), sim.trajectory(1), sim.explore_field(1), sim.known_map(1)
+        sim.close()
+        return out
+
+    fresh = run(small)
+    other = run(large)
+    again = run(small)
+    assert other[0] is fresh[0] is again[0], "the pool did not hand the state on: nothing was tested"
+    assert other[1] != fresh[1]
+    assert again[1] == fresh[1]
+    for a, b in zip(again[2:], fresh[2:]):
+        assert a.shape == b.shape and a.tobytes() == b.tobytes()
+
+
 def test_live_parameter_change_takes_effect(plan):
     cfg = SimConfig(max_time=20.0)
     base = Simulation(Scene(plan, "space", ROBOTS), cfg, seed=2)

@@ -55,6 +55,35 @@ def rows(db: Path) -> dict[str, dict]:
 
 
 # ---------------------------------------------------------------------------------------------- presets
+def test_workers_keep_to_one_state_key_while_it_lasts():
+    """Each worker takes more of its last key (fields and kernels reused), else the largest group no other
+    worker is on, else shares the largest group."""
+    from types import SimpleNamespace
+
+    from space_ti.sweep.runner import _Groups
+
+    tasks = [SimpleNamespace(state_key=k, n=i) for i, k in enumerate("aabbbbc")]
+    groups = _Groups(tasks)
+    first = groups.take(None, set())
+    assert first.state_key == "b"
+    second = groups.take(None, {"b"})
+    assert second.state_key == "a"
+    assert groups.take("a", {"b"}).state_key == "a"
+    assert groups.take("a", {"b"}).state_key == "c", "a is done: a group no other worker is on"
+    assert groups.take("c", {"b"}).state_key == "b", "all left is another worker's: share it"
+    assert [groups.take("b", {"b"}).state_key for _ in range(2)] == ["b", "b"]
+    assert not groups
+
+
+def test_expanded_tasks_carry_their_grid_and_state_key(tmp_path):
+    from space_ti.scenes import make_plan
+
+    tasks = expand(load_preset(str(tiny(tmp_path, "k", methods=("space", "frontier")))), MAPS)
+    assert {t.grid_shape for t in tasks} == {make_plan().occ.shape}
+    assert len({t.state_key for t in tasks}) == 2, "one key per method"
+
+
+
 def test_unknown_keys_are_errors_naming_the_key(tmp_path):
     base = tiny(tmp_path, "ok").read_text()
     for extra, key in (("colour = 1\n", "colour"), ("[quick]\nmapz = []\n", "mapz")):

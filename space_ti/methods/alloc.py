@@ -23,7 +23,7 @@ from space_ti.errors import SpaceError
 from space_ti.kernels.control import field_guidance, unit
 from space_ti.kernels.frontier import traversable
 from space_ti.kernels.sensing import cell_of
-from space_ti.kernels.state import FAR, P_WF
+from space_ti.kernels.state import D_H, D_W, FAR, P_WF
 from space_ti.methods.base import Method
 
 # Distance fields allocated per environment: as many as `alloc_clusters` may ask for, which then picks how
@@ -46,7 +46,7 @@ class Alloc(Method):
         from space_ti.simulation import field_bytes, memory_limit
 
         super().__init__(state)
-        B, N, HW = state.envs, state.robots, state.height * state.width
+        B, N, HW = state.envs, state.robots, state.cells
         own = B * HW * BYTES_PER_CELL + B * N * (MAX_CLUSTERS + 1) * 4
         need = own + field_bytes(B, N, HW, state.disk_size, state.max_ticks, state.record_chunk)
         if need > memory_limit():
@@ -87,12 +87,14 @@ class Alloc(Method):
     def clusters(self, env: int = 0):
         """(H*W,) the kept cluster whose wavefront reached each known traversable cell first at the last
         update (-1: none), the partition of the known map the merge used; reshape to the map to draw it."""
-        return self.label.to_numpy()[env]
+        H, W = self.state.map_shape
+        return self.label.to_numpy()[env, : H * W]
 
     def cluster_distance(self, env: int = 0):
         """(count, H*W) path distance in cells to each kept cluster; -1 where it cannot be reached."""
         k = int(self.count.to_numpy()[env])
-        d = self.cdist.to_numpy()[env, :k]
+        H, W = self.state.map_shape
+        d = self.cdist.to_numpy()[env, :k, : H * W]
         return np.where(d >= FAR, -1, d)
 
     # ------------------------------------------------------------------------------------------ kernels
@@ -107,14 +109,14 @@ class Alloc(Method):
     @ti.func
     def cluster_frontier(self, st: ti.template(), b: ti.i32) -> ti.i32:
         """Label 8-connected components of frontier cells by their first cell; keep the kmax largest."""
-        W = st.width
+        W = st.dims[D_W]
         kmax = self.kmax[b]
         for k in range(MAX_CLUSTERS):
             self.top_size[b, k] = 0
             self.top_seed[b, k] = -1
-        for c in range(st.width * st.height):
+        for c in range(st.dims[D_W] * st.dims[D_H]):
             self.label[b, c] = -1
-        for c in range(st.width * st.height):
+        for c in range(st.dims[D_W] * st.dims[D_H]):
             if st.dist[b, c] == 0 and self.label[b, c] == -1:
                 self.label[b, c] = c
                 self.queue[b, 0] = c
@@ -150,9 +152,9 @@ class Alloc(Method):
     def merge_small(self, st: ti.template(), b: ti.i32, m: ti.i32):
         """Relabel every traversable cell by its nearest kept cluster (one multi-source wavefront), so the
         frontier cells of dropped components join the kept cluster that reaches them first."""
-        W = st.width
+        W = st.dims[D_W]
         tail = 0
-        for c in range(st.width * st.height):
+        for c in range(st.dims[D_W] * st.dims[D_H]):
             own = -1
             if st.dist[b, c] == 0:
                 for k in range(m):
@@ -176,9 +178,9 @@ class Alloc(Method):
     @ti.func
     def cluster_bfs(self, st: ti.template(), b: ti.i32, k: ti.i32):
         """Wavefront distance from the frontier cells of cluster k, over known traversable cells."""
-        W = st.width
+        W = st.dims[D_W]
         tail = 0
-        for c in range(st.width * st.height):
+        for c in range(st.dims[D_W] * st.dims[D_H]):
             d = FAR
             if st.dist[b, c] == 0 and self.label[b, c] == k:
                 d = 0
@@ -201,7 +203,7 @@ class Alloc(Method):
     def distance_at(self, st: ti.template(), b: ti.i32, k: ti.i32, c: ti.i32) -> ti.i32:
         """Cluster k's distance at cell c; a cell on the rim by a wall, outside the wavefront's domain,
         reads one more than its nearest neighbour (as distance_gradient does for D_f)."""
-        W = st.width
+        W = st.dims[D_W]
         d = self.cdist[b, k, c]
         if d >= FAR:
             d = ti.min(ti.min(self.cdist[b, k, c + 1], self.cdist[b, k, c - 1]),
@@ -233,7 +235,7 @@ class Alloc(Method):
     @ti.func
     def cluster_gradient(self, st: ti.template(), b: ti.i32, k: ti.i32, c: ti.i32):
         """Four-neighbour central difference of cluster k's field; unreachable neighbours read flat."""
-        W = st.width
+        W = st.dims[D_W]
         d0 = self.distance_at(st, b, k, c)
         g = ti.math.vec2(0.0, 0.0)
         if d0 < FAR:

@@ -81,11 +81,20 @@ class Task:
     method: str
     robots: int
     config: dict
+    grid_shape: tuple[int, int]
     runs: list[Run] = field(default_factory=list)
 
     @property
     def seeds(self) -> list[int]:
         return [r.seed for r in self.runs]
+
+    @property
+    def state_key(self) -> tuple:
+        """Tasks with equal keys reuse one worker's fields and compiled kernels (see simulation.state_key)."""
+        from space_ti.simulation import state_key
+
+        return state_key(len(self.runs), self.robots, self.grid_shape, SimConfig.from_dict(self.config, "task"),
+                         self.method)
 
     def to_dict(self) -> dict:
         return {"dataset": self.dataset, "map_spec": self.map_spec, "map_path": self.map_path,
@@ -282,8 +291,8 @@ def _selected(where: dict[str, set[str]], field_name: str, *values) -> bool:
 
 def expand(preset: Preset, maps_dir: Path, where: dict[str, set[str]] | None = None,
            batch_seeds: int | None = None) -> list[Task]:
-    """The preset's tasks, ordered by (map, N, method) so a worker's next task tends to reuse the last
-    one's fields and compiled kernels. Loads every map once, for its content hash and to fail early."""
+    """The preset's tasks, ordered by (map, N, method); the runner regroups them by state key. Loads every
+    map once, for its content hash and grid size, and to fail early."""
     from space_ti.methods import method_names
     from space_ti.scenes import make_plan
 
@@ -309,7 +318,7 @@ def expand(preset: Preset, maps_dir: Path, where: dict[str, set[str]] | None = N
                 runs = [Run(run_key(plan.content_hash, method, n, s, config), spec, method, n, s) for s in seeds]
                 for i in range(0, len(runs), batch):
                     tasks.append(Task(preset.dataset, spec, path, preset.map_scale if path else 1.0, plan.name,
-                                      plan.content_hash, method, n, config, runs[i:i + batch]))
+                                      plan.content_hash, method, n, config, plan.occ.shape, runs[i:i + batch]))
     if not tasks:
         raise SpaceError(f"{preset.source}: --where selects no runs")
     return tasks

@@ -88,35 +88,70 @@ def _store_result(store: Store, task: Task, sweep: str, out: dict, stats: SweepS
             stats.failed += 1
 
 
+class _Groups:
+    """Tasks grouped by state key, handed out so that each worker keeps to one key while it lasts: a
+    worker reuses the fields and compiled kernels of its last task when the next has the same key, and a
+    compile of the fused tick costs more than most runs."""
+
+    def __init__(self, tasks: list[Task]):
+        self.left: dict[tuple, list[Task]] = {}
+        for task in tasks:
+            self.left.setdefault(task.state_key, []).append(task)
+
+    def __bool__(self) -> bool:
+        return bool(self.left)
+
+    def take(self, last_key, busy_keys: set) -> Task:
+        """The next task for a worker whose last task had `last_key`: more of the same key, else the largest
+        group no other worker is on, else the largest group."""
+        if last_key not in self.left:
+            idle = [k for k in self.left if k not in busy_keys]
+            last_key = max(idle or self.left, key=lambda k: len(self.left[k]))
+        group = self.left[last_key]
+        task = group.pop(0)
+        if not group:
+            del self.left[last_key]
+        return task
+
+
 def _local(todo: list[Task], workers: int, consume) -> None:
     ctx = multiprocessing.get_context("spawn")  # Taichi hangs in a child forked after ti.init
-    pool = ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=init_worker)
+    # One single-process pool per worker, so the driver decides which worker runs which task.
+    lanes = [ProcessPoolExecutor(max_workers=1, mp_context=ctx, initializer=init_worker)
+             for _ in range(max(1, min(workers, len(todo))))]
     clean = False
     try:
-        queue = list(todo)
-        running = {}
-        # Keep only `workers` tasks in flight, so an interrupt leaves nothing half-submitted behind.
-        while queue or running:
-            while queue and len(running) < workers:
-                task = queue.pop(0)
-                running[pool.submit(run_task, task.to_dict())] = task
+        groups = _Groups(todo)
+        last_key: list = [None] * len(lanes)
+        running: dict = {}  # future -> lane
+        running_tasks: dict[int, Task] = {}
+        # Each worker holds one task at a time, so an interrupt leaves nothing half-submitted behind.
+        while groups or running:
+            for lane, pool in enumerate(lanes):
+                if groups and lane not in running.values():
+                    busy = {last_key[i] for i in running.values()}
+                    task = groups.take(last_key[lane], busy)
+                    last_key[lane] = task.state_key
+                    running[pool.submit(run_task, task.to_dict())] = lane
+                    running_tasks[lane] = task
             finished, _ = wait(running, return_when=FIRST_COMPLETED)
             for fut in finished:
-                task = running.pop(fut)
+                lane = running.pop(fut)
                 try:
                     out = fut.result()
                 except BrokenProcessPool:
                     raise SpaceError("a worker process died (out of memory?); finished runs are stored, "
                                      "rerun the same command to resume") from None
-                consume(task, out)
+                consume(running_tasks.pop(lane), out)
         clean = True
     finally:
-        if not clean:
-            # An interrupted sweep must not wait for the tasks in flight: their results would be dropped
-            # anyway. ProcessPoolExecutor has no public terminate (before Python 3.14).
-            for proc in list(getattr(pool, "_processes", {}).values()):
-                proc.terminate()
-        pool.shutdown(wait=True, cancel_futures=True)
+        for pool in lanes:
+            if not clean:
+                # An interrupted sweep must not wait for the tasks in flight: their results would be
+                # dropped anyway. ProcessPoolExecutor has no public terminate (before Python 3.14).
+                for proc in list(getattr(pool, "_processes", {}).values()):
+                    proc.terminate()
+            pool.shutdown(wait=True, cancel_futures=True)
 
 
 def _dask(todo: list[Task], workers: int, scheduler: str | None, consume) -> None:
