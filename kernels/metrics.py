@@ -7,7 +7,7 @@ from space_ti.kernels.neighbours import query_span, slot_of
 from space_ti.kernels.physics import CLEAR_MARGIN
 from space_ti.kernels.sensing import cell_of
 from space_ti.kernels.state import (C_CONTACT, C_DT, C_RADIUS, C_STOP_AT_TARGET, C_TARGET_CELLS, D_BUCKET_COLS, D_H,
-                                     D_W)
+                                     D_ROBOTS, D_W)
 
 
 @ti.func
@@ -40,7 +40,7 @@ def measure(st: ti.template(), b: ti.i32, t: ti.i32):
     pairs = 0
     walls = 0
     path = 0.0
-    for i in range(st.robots):
+    for i in range(st.dims[D_ROBOTS]):
         p = st.pos[b, i]
         x0, x1, y0, y1 = query_span(st, p, contact)
         for by in range(y0, y1 + 1):

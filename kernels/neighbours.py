@@ -7,7 +7,7 @@ invent a neighbour. Building is O(N + table) per environment and serial, hence d
 
 import taichi as ti
 
-from space_ti.kernels.state import C_BUCKET, D_BUCKET_COLS
+from space_ti.kernels.state import C_BUCKET, D_BUCKET_COLS, D_HASH, D_ROBOTS
 
 # Bucket edges and positions are rounded independently; a robot this close outside a bucket still counts.
 NEAR_SLACK = 1e-4
@@ -21,26 +21,26 @@ def bucket_xy(st: ti.template(), p):
 
 @ti.func
 def slot_of(st: ti.template(), bucket: ti.i32) -> ti.i32:
-    return ti.cast((ti.cast(bucket, ti.u32) * ti.u32(2654435761)) >> 8, ti.i32) & (st.hash_size - 1)
+    return ti.cast((ti.cast(bucket, ti.u32) * ti.u32(2654435761)) >> 8, ti.i32) & (st.dims[D_HASH] - 1)
 
 
 @ti.func
 def build_hash(st: ti.template(), b: ti.i32):
-    for s in range(st.hash_size):
+    for s in range(st.dims[D_HASH]):
         st.hash_fill[b, s] = 0
-    for i in range(st.robots):
+    for i in range(st.dims[D_ROBOTS]):
         bx, by = bucket_xy(st, st.pos[b, i])
         bucket = by * st.dims[D_BUCKET_COLS] + bx
         st.bucket_of[b, i] = bucket
         s = slot_of(st, bucket)
         st.hash_fill[b, s] = st.hash_fill[b, s] + 1
     total = 0
-    for s in range(st.hash_size):
+    for s in range(st.dims[D_HASH]):
         st.hash_start[b, s] = total
         total += st.hash_fill[b, s]
         st.hash_fill[b, s] = 0
-    st.hash_start[b, st.hash_size] = total
-    for i in range(st.robots):
+    st.hash_start[b, st.dims[D_HASH]] = total
+    for i in range(st.dims[D_ROBOTS]):
         s = slot_of(st, st.bucket_of[b, i])
         st.hash_ids[b, st.hash_start[b, s] + st.hash_fill[b, s]] = i
         st.hash_fill[b, s] = st.hash_fill[b, s] + 1

@@ -7,7 +7,7 @@ import taichi as ti
 
 from space_ti.kernels.neighbours import query_span, slot_of
 from space_ti.kernels.sensing import cell_of
-from space_ti.kernels.state import C_RADIUS, C_TOL, COLLISION_SWEEPS, D_BUCKET_COLS, D_H, D_W
+from space_ti.kernels.state import C_RADIUS, C_TOL, COLLISION_SWEEPS, D_BUCKET_COLS, D_H, D_ROBOTS, D_W
 
 vec2 = ti.math.vec2
 # Wall tests are skipped where the clearance bound exceeds the reach by this much (metres): float32
@@ -67,11 +67,11 @@ def resolve_collisions(st: ti.template(), b: ti.i32):
     """
     radius = st.consts[C_RADIUS]
     contact = 2.0 * radius
-    for i in range(st.robots):
+    for i in range(st.dims[D_ROBOTS]):
         st.unsettled[b, i] = 1
     for _ in range(COLLISION_SWEEPS):
         worst = 0.0
-        for i in range(st.robots):
+        for i in range(st.dims[D_ROBOTS]):
             if st.unsettled[b, i] == 0:
                 continue
             st.unsettled[b, i] = 0

@@ -3,7 +3,8 @@
 import taichi as ti
 
 from space_ti.kernels.pheromone import deposit_weight, rebase_if_due
-from space_ti.kernels.state import C_DENSITY_CELL, D_DH, D_DW, D_H, D_W, FREE, OBSTACLE, P_GE, P_GR, UNKNOWN
+from space_ti.kernels.state import (C_DENSITY_CELL, D_DH, D_DW, D_H, D_ROBOTS, D_W, FREE, OBSTACLE, P_GE, P_GR,
+                                    UNKNOWN)
 
 
 @ti.func
@@ -123,7 +124,7 @@ def sense_and_deposit(st: ti.template(), b: ti.i32, t: ti.i32):
     What a robot sees depends only on its cell, so the visible set is recomputed only when it changes cell.
     """
     w = prepare_deposits(st, b, t)
-    for i in range(st.robots):
+    for i in range(st.dims[D_ROBOTS]):
         c0 = cell_of(st, st.pos[b, i])
         if c0 != st.vis_cell[b, i]:
             refresh_visibility(st, b, i, c0)

@@ -1,10 +1,10 @@
 """All simulation state, in Taichi fields with the batch (environment) dimension first.
 
-One `SwarmState` holds B environments of one map with N robots each. Grids are sized to a capacity
-class, not to the map, and the map's dimensions are read from the `dims` field: compiled kernels depend
-on a field's shape, and compiling the fused tick costs seconds, so maps of one class share the state and
-its kernels (`load_map` swaps the map in). Fields are allocated through a FieldsBuilder so a state can be
-freed (`destroy`).
+One `SwarmState` holds B environments of one map with N robots each. Grids and robot arrays are sized to
+capacity classes, not to the scene, and the scene's sizes (map dimensions, N) are read from the `dims`
+field: compiled kernels depend on a field's shape, and compiling the fused tick costs seconds, so scenes
+of one class share the state and its kernels (`load_scene` swaps a scene in). Fields are allocated
+through a FieldsBuilder so a state can be freed (`destroy`).
 Parameters that may change while running (sliders) live in the `params` field, per environment;
 constants fixed for the life of a state live in `consts`.
 """
@@ -24,9 +24,9 @@ FAR = 1 << 30  # frontier distance of a cell no frontier can be reached from
 P_V, P_DN, P_WN, P_WO, P_WF, P_WE, P_WRHO, P_GE, P_GR, P_WT, P_PERSIST = range(11)
 NUM_PARAMS = 11
 
-# Dimensions of the loaded map, in cells: entries of `dims[:]`.
-D_W, D_H, D_DW, D_DH, D_BUCKET_COLS = range(5)
-NUM_DIMS = 5
+# Sizes of the loaded scene: map and density grid in cells, bucket columns, robots, hash slots in use.
+D_W, D_H, D_DW, D_DH, D_BUCKET_COLS, D_ROBOTS, D_HASH = range(7)
+NUM_DIMS = 7
 
 # Constants of a state: columns of `consts[:]`.
 (C_RADIUS, C_CELL, C_DT, C_WHEEL_BASE, C_PROX, C_CONTACT, C_TOL, C_BUCKET, C_FIELD_PERIOD,
@@ -100,6 +100,17 @@ def cell_capacity(cells: int) -> int:
     return max(1024, 1 << (int(cells) - 1).bit_length())
 
 
+def robot_capacity(robots: int) -> int:
+    """The capacity class of N robots: the next power of two, at least 256, so a sweep's usual sizes
+    (16 ... 256) share one state and its compiled kernels."""
+    return max(256, 1 << (int(robots) - 1).bit_length())
+
+
+def hash_slots(robots: int) -> int:
+    """Spatial-hash slots for N robots: a power of two, about four per robot, so few buckets collide."""
+    return max(64, 1 << (4 * int(robots) - 1).bit_length())
+
+
 def wall_clearance(occ: np.ndarray) -> np.ndarray:
     """A lower bound, in cells, on the distance from any point of a cell to the nearest wall cell: the exact
     centre-to-centre distance less a cell diagonal. Kernels use it to skip wall tests far from walls."""
@@ -113,16 +124,16 @@ def wall_clearance(occ: np.ndarray) -> np.ndarray:
 class SwarmState:
     def __init__(self, envs: int, robots: int, cells: int, density_cells: int, disk: np.ndarray, max_ticks: int,
                  record_chunk: int = 0):
-        """Fields for B environments of N robots on grids of up to `cells` (and `density_cells`) cells;
-        `load_map` puts a map in."""
+        """Fields for B environments of up to `robots` robots on grids of up to `cells` (and
+        `density_cells`) cells; `load_scene` puts a scene in."""
         B, N = envs, robots
         K = disk.shape[0]
         rows, _, runs = disk_rows(disk)
-        self.envs, self.robots, self.disk_size = B, N, K
+        self.envs, self.robot_capacity, self.disk_size = B, N, K
         self.cells, self.density_cells = cells, density_cells
         self.disk_row_count = rows.shape[0]
         self.max_ticks = max_ticks
-        self.hash_size = max(64, 1 << int(np.ceil(np.log2(4 * N))))
+        self.hash_capacity = hash_slots(N)
         self.record_chunk = record_chunk
         # Taichi's CPU backend runs a parallel loop of fewer than about a thousand iterations on one thread;
         # the environment loops iterate (env, spare) pairs, working only at spare == 0, so that B
@@ -183,24 +194,30 @@ class SwarmState:
         self.vis_run = place(ti.i32, (B, N, runs), 2)
         # Spatial hash: robots sorted by bucket, rebuilt whenever positions change.
         self.bucket_of = place(ti.i32, (B, N))
-        self.hash_start = place(ti.i32, (B, self.hash_size + 1))
-        self.hash_fill = place(ti.i32, (B, self.hash_size))
+        self.hash_start = place(ti.i32, (B, self.hash_capacity + 1))
+        self.hash_fill = place(ti.i32, (B, self.hash_capacity))
         self.hash_ids = place(ti.i32, (B, N))
         self.unsettled = place(ti.i32, (B, N))  # the collision solver's: moved since its last turn
         self.record = place(ti.f32, (B, max(1, record_chunk), N), 3)
         self._tree = fb.finalize()
         self.map_shape = self.density_shape = (0, 0)
+        self.robot_count = 0
 
-    def load_map(self, occ: np.ndarray, cspace: np.ndarray, reach: np.ndarray, density_free: np.ndarray,
-                 disk: np.ndarray, bucket_cols: int) -> None:
-        """Put a map in (its grids, sensing disk and hash width); the rest of the state is left to `clear`."""
+    def load_scene(self, occ: np.ndarray, cspace: np.ndarray, reach: np.ndarray, density_free: np.ndarray,
+                   disk: np.ndarray, bucket_cols: int, robots: int) -> None:
+        """Put a scene in (the map's grids, sensing disk and bucket columns, the robot count); the rest of
+        the state is left to `clear`. Kernels read the sizes from `dims`; `map_shape`, `density_shape` and
+        `robot_count` say them to Python, which slices the capacity-sized fields with them."""
         H, W = occ.shape
         Hd, Wd = density_free.shape
         if H * W > self.cells or Hd * Wd > self.density_cells or disk.shape[0] != self.disk_size:
             raise ValueError(f"a {W} x {H} map does not fit a state of {self.cells} cells")
-        self.map_shape, self.density_shape = (H, W), (Hd, Wd)
+        if not 0 < robots <= self.robot_capacity:
+            raise ValueError(f"{robots} robots do not fit a state of {self.robot_capacity}")
+        self.map_shape, self.density_shape, self.robot_count = (H, W), (Hd, Wd), robots
         dims = np.zeros(NUM_DIMS, np.int32)
         dims[[D_W, D_H, D_DW, D_DH, D_BUCKET_COLS]] = W, H, Wd, Hd, bucket_cols
+        dims[[D_ROBOTS, D_HASH]] = robots, hash_slots(robots)
         self.dims.from_numpy(dims)
 
         def grid(values: np.ndarray, size: int, dtype) -> np.ndarray:

@@ -17,7 +17,8 @@ from space_ti.kernels.pheromone import rebase
 from space_ti.kernels.physics import resolve_collisions
 from space_ti.kernels.rng import STREAM_HEADING, STREAM_PLACEMENT, uniform
 from space_ti.kernels.sensing import sense_and_deposit
-from space_ti.kernels.state import C_CONTACT, C_DT, C_FIELD_PERIOD, D_DH, D_DW, D_H, D_W, P_GE, P_GR, UNKNOWN
+from space_ti.kernels.state import (C_CONTACT, C_DT, C_FIELD_PERIOD, D_DH, D_DW, D_H, D_ROBOTS, D_W, P_GE, P_GR,
+                                    UNKNOWN)
 
 
 @ti.func
@@ -31,11 +32,11 @@ def update_fields(st: ti.template(), method: ti.template(), b: ti.i32, t: ti.i32
 def act(st: ti.template(), method: ti.template(), b: ti.i32, t: ti.i32):
     """Guidance (per method), then the shared reactive layer, all decided from the same positions; then
     every robot drives."""
-    for i in range(st.robots):
+    for i in range(st.dims[D_ROBOTS]):
         st.guide[b, i] = method.guidance(st, b, i, t)
-    for i in range(st.robots):
+    for i in range(st.dims[D_ROBOTS]):
         st.cmd[b, i] = reactive_command(st, b, i)
-    for i in range(st.robots):
+    for i in range(st.dims[D_ROBOTS]):
         st.prev[b, i] = st.pos[b, i]
         drive(st, b, i, st.cmd[b, i])
 
@@ -46,7 +47,7 @@ def scatter(st: ti.template(), b: ti.i32):
     and gets a uniform random heading."""
     seed = st.seed[b]
     gap = st.consts[C_CONTACT]
-    for i in range(st.robots):
+    for i in range(st.dims[D_ROBOTS]):
         a = 2.0 * math.pi * uniform(seed, i, 0, STREAM_PLACEMENT)
         r = 0.5 * gap * ti.sqrt(uniform(seed, i, 1, STREAM_PLACEMENT))
         st.pos[b, i] = st.pos[b, i] + r * ti.math.vec2(ti.cos(a), ti.sin(a))
@@ -74,7 +75,7 @@ def tick(st: ti.template(), method: ti.template(), b: ti.i32, t: ti.i32):
         resolve_collisions(st, b)
     build_hash(st, b)
     if t > 0:
-        for i in range(st.robots):
+        for i in range(st.dims[D_ROBOTS]):
             st.vel[b, i] = (st.pos[b, i] - st.prev[b, i]) / st.consts[C_DT]
     if t >= 0:
         # measure
@@ -95,7 +96,7 @@ def clear(st: ti.template()):
         st.contact_curve[b, t] = 0
         st.wall_curve[b, t] = 0
         st.path_curve[b, t] = 0.0
-    for b, i in ti.ndrange(st.envs, st.robots):
+    for b, i in ti.ndrange(st.envs, st.robot_capacity):
         st.vel[b, i] = ti.math.vec2(0.0, 0.0)
         st.guide[b, i] = ti.math.vec2(0.0, 0.0)
         st.cmd[b, i] = ti.math.vec2(0.0, 0.0)
@@ -133,6 +134,6 @@ def advance(st: ti.template(), method: ti.template(), ticks: ti.i32, record_from
                 st.tick[b] = t
                 if ti.static(record):
                     if t >= record_from:
-                        for i in range(st.robots):
+                        for i in range(st.dims[D_ROBOTS]):
                             p = st.pos[b, i]
                             st.record[b, t - record_from, i] = ti.math.vec3(p.x, p.y, st.theta[b, i])

@@ -13,7 +13,7 @@ from space_ti.kernels.metrics import measure
 from space_ti.kernels.neighbours import build_hash
 from space_ti.kernels.physics import resolve_collisions
 from space_ti.kernels.sensing import cell_of, deposit_density, deposit_explore, prepare_deposits, refresh_visibility
-from space_ti.kernels.state import C_DT
+from space_ti.kernels.state import C_DT, D_ROBOTS
 from space_ti.kernels.step import act
 
 STAGES = ("sensing", "deposit", "bfs", "fields", "control", "neighbours", "collisions", "metrics")
@@ -28,7 +28,7 @@ def empty(st: ti.template()):
 @ti.kernel
 def sensing(st: ti.template()):
     for b in range(st.envs):
-        for i in range(st.robots):
+        for i in range(st.dims[D_ROBOTS]):
             c0 = cell_of(st, st.pos[b, i])
             if c0 != st.vis_cell[b, i]:
                 refresh_visibility(st, b, i, c0)
@@ -38,7 +38,7 @@ def sensing(st: ti.template()):
 def deposit(st: ti.template()):
     for b in range(st.envs):
         w = prepare_deposits(st, b, st.tick[b] + 1)
-        for i in range(st.robots):
+        for i in range(st.dims[D_ROBOTS]):
             deposit_explore(st, b, i, w[0])
             deposit_density(st, b, i, w[1])
 
@@ -77,7 +77,7 @@ def collisions(st: ti.template()):
 def metrics(st: ti.template()):
     for b in range(st.envs):
         t = st.tick[b] + 1
-        for i in range(st.robots):
+        for i in range(st.dims[D_ROBOTS]):
             st.vel[b, i] = (st.pos[b, i] - st.prev[b, i]) / st.consts[C_DT]
         measure(st, b, t)
         st.tick[b] = t

@@ -73,7 +73,7 @@ def from_simulation(sim, env: int = 0) -> RefState:
     c = st.consts.to_numpy()
     p = st.params.to_numpy()[env]
     (H, W), (Hd, Wd) = st.map_shape, st.density_shape
-    cells, dcells = H * W, Hd * Wd  # the state's grids may be larger than the map (a capacity class)
+    cells, dcells, n = H * W, Hd * Wd, st.robot_count  # the state's fields are sized to capacity classes
     names = dict(v=S.P_V, d_n=S.P_DN, w_n=S.P_WN, w_o=S.P_WO, w_f=S.P_WF, w_e=S.P_WE, w_rho=S.P_WRHO,
                  gamma_e=S.P_GE, gamma_rho=S.P_GR, w_t=S.P_WT)
     return RefState(
@@ -93,9 +93,9 @@ def from_simulation(sim, env: int = 0) -> RefState:
                       p[S.P_GR], sim.tick_of(env)),
         dist=st.dist.to_numpy()[env, :cells].copy(), covered=int(st.covered.to_numpy()[env]),
         tick=sim.tick_of(env),
-        pos=st.pos.to_numpy()[env].copy(), theta=st.theta.to_numpy()[env].copy(),
-        vel=st.vel.to_numpy()[env].copy(), guide=st.guide.to_numpy()[env].copy(),
-        cmd=st.cmd.to_numpy()[env].copy())
+        pos=st.pos.to_numpy()[env, :n].copy(), theta=st.theta.to_numpy()[env, :n].copy(),
+        vel=st.vel.to_numpy()[env, :n].copy(), guide=st.guide.to_numpy()[env, :n].copy(),
+        cmd=st.cmd.to_numpy()[env, :n].copy())
 
 
 # ---------------------------------------------------------------------------------------------- sensing

@@ -74,15 +74,16 @@ def density_shape(map_shape: tuple[int, int], cell: float, density_cell: float) 
 
 def state_key(envs: int, robots: int, map_shape: tuple[int, int], cfg: SimConfig, method: str,
               record: bool = False) -> tuple:
-    """What a `SwarmState` and its compiled kernels are made for: (B, N, grid capacity, density capacity,
-    disk size, max ticks, record chunk, method). Simulations with equal keys can share one state, which
-    saves the seconds a compile of the fused tick costs; a sweep keeps tasks of one key on one worker."""
+    """What a `SwarmState` and its compiled kernels are made for: (B, robot capacity, grid capacity,
+    density capacity, disk size, max ticks, record chunk, method). Simulations with equal keys can share
+    one state, which saves the seconds a compile of the fused tick costs; a sweep keeps tasks of one key
+    on one worker."""
     from space_ti.kernels import state as S
 
     Hd, Wd = density_shape(map_shape, cfg.cell_size, cfg.density_cell)
     disk = S.sensing_disk(cfg.sensing_radius / cfg.cell_size)
-    return (envs, robots, S.cell_capacity(map_shape[0] * map_shape[1]), S.cell_capacity(Hd * Wd),
-            disk.shape[0], cfg.max_ticks, RECORD_CHUNK if record else 0, method)
+    return (envs, S.robot_capacity(robots), S.cell_capacity(map_shape[0] * map_shape[1]),
+            S.cell_capacity(Hd * Wd), disk.shape[0], cfg.max_ticks, RECORD_CHUNK if record else 0, method)
 
 
 def density_grid(reach: np.ndarray, cell: float, density_cell: float) -> np.ndarray:
@@ -151,8 +152,8 @@ class Simulation:
         self.max_ticks = cfg.max_ticks
         self.record_chunk = RECORD_CHUNK if record else 0
         key = state_key(B, N, (H, W), cfg, scene.method, record)
-        cells, density_cells = key[2], key[3]
-        need = field_bytes(B, N, cells, disk.shape[0], self.max_ticks, self.record_chunk)
+        capacity, cells, density_cells = key[1:4]
+        need = field_bytes(B, capacity, cells, disk.shape[0], self.max_ticks, self.record_chunk)
         if need > memory_limit():
             raise SpaceError(f"{plan.name}: {W} x {H} cells, {N} robots, {self.max_ticks} ticks x {B} environments "
                              f"need {need / 2**30:.1f} GiB of fields, more than the {memory_limit() / 2**30:.1f} GiB "
@@ -170,9 +171,9 @@ class Simulation:
         if reused is not None:
             self.state, self.method = reused
         else:
-            self.state = S.SwarmState(B, N, cells, density_cells, disk, self.max_ticks, self.record_chunk)
+            self.state = S.SwarmState(B, capacity, cells, density_cells, disk, self.max_ticks, self.record_chunk)
             self.method = self.method_cls(self.state)
-        self.state.load_map(plan.occ, self.layout.cspace, self.layout.reach, self.density_free, disk, bucket_cols)
+        self.state.load_scene(plan.occ, self.layout.cspace, self.layout.reach, self.density_free, disk, bucket_cols, N)
         self._finalizer = weakref.finalize(self, _pool.give, key, (self.state, self.method))
 
         consts = np.zeros(S.NUM_CONSTS, np.float32)
@@ -198,12 +199,14 @@ class Simulation:
         st = self.state
         step.clear(st)
         st.seed.from_numpy(np.array(self.seeds, np.int32))
-        B, N = st.envs, st.robots
-        st.pos.from_numpy(np.broadcast_to(self.start_xy.astype(np.float32), (B, N, 2)).copy())
+        pos = np.zeros((st.envs, st.robot_capacity, 2), np.float32)
+        pos[:, : st.robot_count] = self.start_xy
+        st.pos.from_numpy(pos)
         self._push_params()
         self.method.reset(self.config, self.seeds)
         step.advance(st, self.method, 2, 1, bool(self.record_chunk))  # ticks -1 and 0: placement, first fields
-        pose = np.concatenate([st.pos.to_numpy(), st.theta.to_numpy()[..., None]], axis=-1)
+        n = st.robot_count
+        pose = np.concatenate([st.pos.to_numpy()[:, :n], st.theta.to_numpy()[:, :n, None]], axis=-1)
         self._start_poses = pose.astype(np.float32)
         self.ticks_done = 0
         self._records: list[np.ndarray] = []
@@ -241,6 +244,15 @@ class Simulation:
         self.config = self.config.replace(**changes)
         self._push_params()
 
+    def set_poses(self, positions: np.ndarray, headings: np.ndarray, env: int = 0) -> None:
+        """Put environment env's robots at (N, 2) positions in metres with (N,) headings in radians, as of
+        the next tick (to stage an encounter, say); nothing checks that they are free of walls."""
+        st, n = self.state, self.state.robot_count
+        pos, theta = st.pos.to_numpy(), st.theta.to_numpy()
+        pos[env, :n], theta[env, :n] = positions, headings
+        st.pos.from_numpy(pos)
+        st.theta.from_numpy(theta)
+
     # ----------------------------------------------------------------------------------------------
     def step(self, ticks: int = 1) -> None:
         """Advance every environment that is not done by up to `ticks` ticks."""
@@ -251,7 +263,7 @@ class Simulation:
             chunk = min(left, self.record_chunk) if self.record_chunk else left
             step.advance(self.state, self.method, chunk, self.ticks_done + 1, bool(self.record_chunk))
             if self.record_chunk:
-                self._records.append(self.state.record.to_numpy()[:, :chunk].copy())
+                self._records.append(self.state.record.to_numpy()[:, :chunk, : self.state.robot_count].copy())
             self.ticks_done += chunk
             left -= chunk
 
@@ -276,10 +288,10 @@ class Simulation:
         return int(self.state.tick.to_numpy()[env])
 
     def positions(self, env: int = 0) -> np.ndarray:
-        return self.state.pos.to_numpy()[env]
+        return self.state.pos.to_numpy()[env, : self.state.robot_count]
 
     def headings(self, env: int = 0) -> np.ndarray:
-        return self.state.theta.to_numpy()[env]
+        return self.state.theta.to_numpy()[env, : self.state.robot_count]
 
     def _grid(self, field, env: int) -> np.ndarray:
         shape = self.scene.plan.occ.shape
@@ -314,7 +326,7 @@ class Simulation:
 
     def visible_cells(self, env: int = 0) -> list[np.ndarray]:
         """Per robot, the free cells it saw at its last sensing (flat indices, increasing)."""
-        counts = self.state.vis_n.to_numpy()[env]
+        counts = self.state.vis_n.to_numpy()[env, : self.state.robot_count]
         runs = self.state.vis_run.to_numpy()[env]
         return [np.concatenate([np.arange(s, s + length) for s, length in runs[i, :n]] or [np.zeros(0, int)])
                 for i, n in enumerate(counts)]
@@ -354,7 +366,7 @@ class Simulation:
         end = t_cov if t_cov is not None else last
         lo = min(cfg.startup_ticks, end)
         counted = end - lo
-        n = st.robots
+        n = st.robot_count
         pairs = int(st.contact_curve.to_numpy()[env, lo + 1: end + 1].astype(np.int64).sum())
         walls = int(st.wall_curve.to_numpy()[env, lo + 1: end + 1].astype(np.int64).sum())
         path = float(st.path_curve.to_numpy()[env, 1: end + 1].astype(np.float64).sum())

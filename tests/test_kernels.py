@@ -37,7 +37,7 @@ def make_state(occ, robots=N, disk_radius=12.0, bucket=0.25):
     disk = S.sensing_disk(disk_radius)
     free = np.ones((2, 2), np.uint8)
     st = S.SwarmState(1, robots, occ.size, free.size, disk, 8)
-    st.load_map(occ, 1 - occ, 1 - occ, free, disk, cols)
+    st.load_scene(occ, 1 - occ, 1 - occ, free, disk, cols, robots)
     consts = np.zeros(S.NUM_CONSTS, np.float32)
     consts[S.C_RADIUS], consts[S.C_CELL], consts[S.C_DT], consts[S.C_WHEEL_BASE] = RADIUS, CELL, 0.1, 0.14
     consts[S.C_TOL], consts[S.C_BUCKET], consts[S.C_DENSITY_CELL] = 0.002, bucket, 0.5
@@ -184,7 +184,7 @@ def count_pairs(st: ti.template(), radius: ti.f32) -> ti.i32:
     pairs = 0
     for _ in range(1):  # serial, like the tick
         build_hash(st, 0)
-        for i in range(st.robots):
+        for i in range(st.dims[S.D_ROBOTS]):
             p = st.pos[0, i]
             x0, x1, y0, y1 = query_span(st, p, radius)
             for by in range(y0, y1 + 1):
@@ -260,9 +260,8 @@ def test_scaled_fields_equal_an_eager_run():
     ref = R.from_simulation(sim)
     phi, rho = ref.phi.astype(np.float64), ref.rho.astype(np.float64)
     ge, gr = sim.config.gamma_e, sim.config.gamma_rho
-    st = sim.state
     for _ in range(30):
-        pos = st.pos.to_numpy()[0]
+        pos = sim.positions()
         sim.step(1)
         d = np.bincount(np.concatenate(sim.visible_cells()), minlength=phi.size)
         phi = ge * (phi + d)
@@ -328,7 +327,7 @@ def test_no_overlaps_in_a_jammed_pack(room):
 def drive_for(st: ti.template(), ticks: ti.i32, v: ti.f32, w: ti.f32):
     for _ in range(1):
         for _t in range(ticks):
-            for i in range(st.robots):
+            for i in range(st.dims[S.D_ROBOTS]):
                 drive(st, 0, i, ti.math.vec2(v, w))
 
 

@@ -64,7 +64,7 @@ def guidance_headings(config: SimConfig, ticks: int, corrupt_field: bool = False
             dist = sim.state.dist
             dist.from_numpy(rng.integers(0, 50, dist.shape, dtype=np.int32))
         sim.step(1)
-        g = sim.state.guide.to_numpy()[0]
+        g = sim.state.guide.to_numpy()[0, :ROBOTS]
         np.testing.assert_allclose(np.hypot(g[:, 0], g[:, 1]), 1.0, atol=1e-5)
         out.append(np.arctan2(g[:, 1], g[:, 0]))
     sim.close()
@@ -124,8 +124,7 @@ def crossing(monkeypatch, w_t: float, offset: float) -> np.ndarray:
     monkeypatch.setitem(REGISTRY, HeadOnLane.name, HeadOnLane)
     sim = Simulation(Scene(corridor(), HeadOnLane.name, 2), SimConfig(w_t=w_t, max_time=40.0), seed=1,
                      stop_at_target=False)
-    sim.state.pos.from_numpy(np.array([[[3.0, 1.0 + offset / 2], [7.0, 1.0 - offset / 2]]], np.float32))
-    sim.state.theta.from_numpy(np.array([[0.0, np.pi]], np.float32))
+    sim.set_poses(np.array([[3.0, 1.0 + offset / 2], [7.0, 1.0 - offset / 2]]), np.array([0.0, np.pi]))
     for _ in range(300):
         sim.step(1)
         p = sim.positions()
@@ -209,13 +208,14 @@ def test_alloc_refuses_cluster_fields_beyond_memory(monkeypatch):
     from space_ti.kernels.state import sensing_disk
     from space_ti.methods.alloc import BYTES_PER_CELL
 
-    plan, n = fork(), 3  # a shape no other test uses, so the pool cannot hand back a built method
-    cells = plan.occ.size
-    core = simulation.field_bytes(1, n, cells, sensing_disk(FORK.sensing_radius / 0.1).shape[0],
+    plan = fork()
+    monkeypatch.setattr(simulation, "_pool", simulation._Pool())  # so no built method is handed back
+    _, capacity, cells = simulation.state_key(1, 3, plan.occ.shape, FORK, "alloc")[:3]
+    core = simulation.field_bytes(1, capacity, cells, sensing_disk(FORK.sensing_radius / 0.1).shape[0],
                                   FORK.max_ticks, 0)
     monkeypatch.setattr(simulation, "memory_limit", lambda: core + cells * BYTES_PER_CELL // 2)
     with pytest.raises(SpaceError, match="^alloc: .* cluster distance fields"):
-        Simulation(Scene(plan, "alloc", n), FORK, seed=1)
+        Simulation(Scene(plan, "alloc", 3), FORK, seed=1)
 
 
 def test_alloc_cluster_cap_is_a_whole_number_in_range():

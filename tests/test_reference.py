@@ -34,6 +34,7 @@ def make_sim(method="space", robots=40, seed=3, warm=25):
 def test_every_phase_matches_the_reference(phases):
     sim = make_sim()
     st = sim.state
+    n = st.robot_count
     for _ in range(3):  # a few ticks, each phase checked on the kernel's own input
         t = sim.tick_of() + 1
 
@@ -60,20 +61,20 @@ def test_every_phase_matches_the_reference(phases):
         st.tick.from_numpy(np.array([t - 1], np.int32))
         phases.control(st, sim.method)
         ref.guide = R.guidance(ref)
-        np.testing.assert_allclose(st.guide.to_numpy()[0], ref.guide, rtol=1e-5, atol=1e-6)
-        ref.guide = st.guide.to_numpy()[0]
+        np.testing.assert_allclose(st.guide.to_numpy()[0, :n], ref.guide, rtol=1e-5, atol=1e-6)
+        ref.guide = st.guide.to_numpy()[0, :n]
         ref.cmd = R.reactive(ref)
-        np.testing.assert_allclose(st.cmd.to_numpy()[0], ref.cmd, rtol=1e-4, atol=1e-5)
-        ref.cmd = st.cmd.to_numpy()[0]
+        np.testing.assert_allclose(st.cmd.to_numpy()[0, :n], ref.cmd, rtol=1e-4, atol=1e-5)
+        ref.cmd = st.cmd.to_numpy()[0, :n]
         R.drive(ref)
-        np.testing.assert_allclose(st.pos.to_numpy()[0], ref.pos, atol=1e-5)
-        np.testing.assert_allclose(st.theta.to_numpy()[0], ref.theta, atol=1e-5)
+        np.testing.assert_allclose(st.pos.to_numpy()[0, :n], ref.pos, atol=1e-5)
+        np.testing.assert_allclose(st.theta.to_numpy()[0, :n], ref.theta, atol=1e-5)
 
         ref = R.from_simulation(sim)
         phases.neighbours(st)
         phases.collisions(st)
         R.resolve_collisions(ref)
-        np.testing.assert_allclose(st.pos.to_numpy()[0], ref.pos, atol=1e-5)
+        np.testing.assert_allclose(st.pos.to_numpy()[0, :n], ref.pos, atol=1e-5)
 
         phases.neighbours(st)
         phases.metrics(st)
@@ -91,16 +92,16 @@ def test_collisions_in_a_crowd_match_the_reference(phases):
     its centre, so dozens of pairs overlap and the solver's visiting order matters."""
     sim = make_sim(warm=0)
     st = sim.state
-    pos = st.pos.to_numpy()[0].astype(np.float64)
+    pos = sim.positions().astype(np.float64)
     centre = pos.mean(axis=0)
-    st.pos.from_numpy((centre + 0.7 * (pos - centre))[None].astype(np.float32))
+    sim.set_poses((centre + 0.7 * (pos - centre)).astype(np.float32), sim.headings())
     phases.neighbours(st)
     ref = R.from_simulation(sim)
     d = np.linalg.norm(ref.pos[None].astype(np.float64) - ref.pos[:, None], axis=-1)
     assert np.triu(d < 2 * ref.radius, k=1).sum() > 50
     phases.collisions(st)
     R.resolve_collisions(ref)
-    np.testing.assert_allclose(st.pos.to_numpy()[0], ref.pos, atol=1e-5)
+    np.testing.assert_allclose(sim.positions(), ref.pos, atol=1e-5)
 
 
 def test_stage_kernels_in_order_are_the_fused_tick(phases):

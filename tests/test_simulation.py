@@ -48,9 +48,9 @@ def test_same_seed_same_run_other_seed_other_run(plan):
     assert not np.array_equal(t1, t3)
 
 
-def test_maps_of_one_capacity_class_share_a_state_and_nothing_leaks_between_them():
-    """A state pooled from a larger map of the same class runs a smaller map exactly as a fresh state does:
-    the tick reads the map's dimensions, not the grid capacity, and nothing of the last map remains."""
+def test_scenes_of_one_capacity_class_share_a_state_and_nothing_leaks_between_them():
+    """A state pooled from a larger map and swarm of the same class runs a smaller scene exactly as a fresh
+    state does: the tick reads the scene's sizes, not the capacities, and nothing of the last scene remains."""
     from space_ti.maps import procedural_map
     from space_ti.simulation import state_key
 
@@ -58,10 +58,11 @@ def test_maps_of_one_capacity_class_share_a_state_and_nothing_leaks_between_them
     small, large = procedural_map(3, width=10.0, height=9.0, rooms=4), procedural_map(4, width=12.0, height=9.0,
                                                                                    rooms=5)
     assert small.occ.shape != large.occ.shape
-    assert state_key(2, 5, small.occ.shape, config, "space") == state_key(2, 5, large.occ.shape, config, "space")
+    assert state_key(2, 5, small.occ.shape, config, "space") == state_key(2, 9, large.occ.shape, config, "space")
 
     def run(p):
-        sim = Simulation(Scene(p, "space", 5), config, seeds=[1, 2], record=True)
+        n = 5 if p is small else 9
+        sim = Simulation(Scene(p, "space", n), config, seeds=[1, 2], record=True)
         sim.run()
         out = sim.state, json.dumps(sim.all_metrics()), sim.trajectory(1), sim.explore_field(1), sim.known_map(1)
         sim.close()

@@ -23,7 +23,7 @@ from space_ti.errors import SpaceError
 from space_ti.kernels.control import field_guidance, unit
 from space_ti.kernels.frontier import traversable
 from space_ti.kernels.sensing import cell_of
-from space_ti.kernels.state import D_H, D_W, FAR, P_WF
+from space_ti.kernels.state import D_H, D_ROBOTS, D_W, FAR, P_WF
 from space_ti.methods.base import Method
 
 # Distance fields allocated per environment: as many as `alloc_clusters` may ask for, which then picks how
@@ -46,7 +46,7 @@ class Alloc(Method):
         from space_ti.simulation import field_bytes, memory_limit
 
         super().__init__(state)
-        B, N, HW = state.envs, state.robots, state.cells
+        B, N, HW = state.envs, state.robot_capacity, state.cells
         own = B * HW * BYTES_PER_CELL + B * N * (MAX_CLUSTERS + 1) * 4
         need = own + field_bytes(B, N, HW, state.disk_size, state.max_ticks, state.record_chunk)
         if need > memory_limit():
@@ -82,7 +82,7 @@ class Alloc(Method):
     # ------------------------------------------------------------------------------------------ views
     def assignment(self, env: int = 0):
         """(N,) cluster index of each robot as of the last update; -1 where it follows D_f."""
-        return self.assign.to_numpy()[env]
+        return self.assign.to_numpy()[env, : self.state.robot_count]
 
     def clusters(self, env: int = 0):
         """(H*W,) the kept cluster whose wavefront reached each known traversable cell first at the last
@@ -214,7 +214,7 @@ class Alloc(Method):
 
     @ti.func
     def allocate(self, st: ti.template(), b: ti.i32, m: ti.i32):
-        N = st.robots
+        N = st.dims[D_ROBOTS]
         for i in range(N):
             c = cell_of(st, st.pos[b, i])
             for k in range(m):

@@ -8,7 +8,7 @@ import math
 import taichi as ti
 
 from space_ti.kernels.rng import STREAM_WALK, uniform
-from space_ti.kernels.state import P_PERSIST
+from space_ti.kernels.state import D_ROBOTS, P_PERSIST
 from space_ti.methods.base import Method
 
 
@@ -30,7 +30,7 @@ class RandomWalk(Method):
         super().__init__(state)
         fb = ti.FieldsBuilder()
         self.heading = ti.field(ti.f32)
-        fb.dense(ti.ij, (state.envs, state.robots)).place(self.heading)
+        fb.dense(ti.ij, (state.envs, state.robot_capacity)).place(self.heading)
         self._tree = fb.finalize()
 
     def destroy(self) -> None:
@@ -40,7 +40,7 @@ class RandomWalk(Method):
     def update_fields(self, st: ti.template(), b: ti.i32, t: ti.i32):
         # Tick 0 runs after the seeded start pose: the walk sets off the way the robot faces.
         if t == 0:
-            for i in range(st.robots):
+            for i in range(st.dims[D_ROBOTS]):
                 self.heading[b, i] = st.theta[b, i]
 
     @ti.func
