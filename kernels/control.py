@@ -9,7 +9,7 @@ import math
 import taichi as ti
 
 from space_ti.kernels.pheromone import field_value
-from space_ti.kernels.sensing import cell_of, density_cell_of
+from space_ti.kernels.sensing import cell_of, density_cell_of, far_from_walls
 from space_ti.kernels.state import (C_DT, C_PROX, C_RADIUS, C_WHEEL_BASE, D_BUCKET_COLS, D_DH, D_DW, D_W, FAR,
                                     FREE, P_DN, P_GE, P_GR, P_V, P_WE, P_WF, P_WN, P_WO, P_WRHO, P_WT, PROX_RAYS)
 from space_ti.kernels.neighbours import bucket_near, query_span, slot_of
@@ -108,7 +108,7 @@ def proximity_vector(st: ti.template(), b: ti.i32, i: ti.i32) -> vec2:
     total = 0.0
     strongest = 0.0
     # Rays cannot reach a wall from a cell this far from every wall: all readings are zero.
-    if st.clearance[cell_of(st, p)] * st.consts[1] <= radius + reach:
+    if far_from_walls(st, p, radius + reach) == 0:
         for k in ti.static(range(PROX_RAYS)):
             ax = ti.static(math.cos(2 * math.pi * k / PROX_RAYS))
             ay = ti.static(math.sin(2 * math.pi * k / PROX_RAYS))

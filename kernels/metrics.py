@@ -4,8 +4,7 @@ from integers and fixed-order sums."""
 import taichi as ti
 
 from space_ti.kernels.neighbours import query_span, slot_of
-from space_ti.kernels.physics import CLEAR_MARGIN
-from space_ti.kernels.sensing import cell_of
+from space_ti.kernels.sensing import far_from_walls
 from space_ti.kernels.state import (C_CONTACT, C_DT, C_RADIUS, C_STOP_AT_TARGET, C_TARGET_CELLS, D_BUCKET_COLS, D_H,
                                      D_ROBOTS, D_W)
 
@@ -15,7 +14,7 @@ def near_wall(st: ti.template(), b: ti.i32, i: ti.i32, reach: ti.f32) -> ti.i32:
     cell = st.consts[1]
     p = st.pos[b, i]
     span = ti.cast(ti.ceil(reach / cell), ti.i32)
-    if st.clearance[cell_of(st, p)] * cell > reach + CLEAR_MARGIN:
+    if far_from_walls(st, p, reach) == 1:
         span = -1
     cx = ti.cast(ti.floor(p.x / cell), ti.i32)
     cy = ti.cast(ti.floor(p.y / cell), ti.i32)

@@ -6,13 +6,10 @@ Robots are visited in id order and every push is applied at once, so the result 
 import taichi as ti
 
 from space_ti.kernels.neighbours import query_span, slot_of
-from space_ti.kernels.sensing import cell_of
+from space_ti.kernels.sensing import far_from_walls
 from space_ti.kernels.state import C_RADIUS, C_TOL, COLLISION_SWEEPS, D_BUCKET_COLS, D_H, D_ROBOTS, D_W
 
 vec2 = ti.math.vec2
-# Wall tests are skipped where the clearance bound exceeds the reach by this much (metres): float32
-# rounding of the bound can then never hide a wall.
-CLEAR_MARGIN = 1e-3
 # An overlap this small (0.1 mm, far below the tolerance, above float32 rounding of positions tens of
 # metres from the origin) is left alone, so pushes that rounding undoes cannot keep robots unsettled.
 SETTLED = 1e-4
@@ -26,7 +23,7 @@ def push_out_of_walls(st: ti.template(), b: ti.i32, i: ti.i32) -> ti.f32:
     radius = st.consts[C_RADIUS]
     p = st.pos[b, i]
     span = ti.cast(ti.ceil(radius / cell), ti.i32)
-    if st.clearance[cell_of(st, p)] * cell > radius + CLEAR_MARGIN:
+    if far_from_walls(st, p, radius) == 1:
         span = -1
     cx = ti.cast(ti.floor(p.x / cell), ti.i32)
     cy = ti.cast(ti.floor(p.y / cell), ti.i32)

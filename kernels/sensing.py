@@ -15,6 +15,18 @@ def cell_of(st: ti.template(), p) -> ti.i32:
     return cy * st.dims[D_W] + cx
 
 
+# Wall tests are skipped where the clearance bound exceeds the reach by this much (metres): float32
+# rounding of the bound can then never hide a wall.
+CLEAR_MARGIN = 1e-3
+
+
+@ti.func
+def far_from_walls(st: ti.template(), p, reach: ti.f32) -> ti.i32:
+    """Whether no wall cell lies within `reach` of point p, from the clearance bound of p's cell: wall
+    tests of robots in open space need no scan."""
+    return ti.cast(st.clearance[cell_of(st, p)] * st.consts[1] > reach + CLEAR_MARGIN, ti.i32)
+
+
 @ti.func
 def density_cell_of(st: ti.template(), p) -> ti.i32:
     inv = 1.0 / st.consts[C_DENSITY_CELL]

@@ -94,21 +94,25 @@ def disk_rows(disk: np.ndarray) -> tuple[np.ndarray, np.ndarray, int]:
     return rows, order, int(((counts + 1) // 2).sum())
 
 
+def _power_of_two(n: int, least: int) -> int:
+    return max(least, 1 << (int(n) - 1).bit_length())
+
+
 def cell_capacity(cells: int) -> int:
     """The capacity class of a grid of `cells` cells: the next power of two (at least 1024), so maps of
     one class share compiled kernels and a map wastes less than half of its grid fields."""
-    return max(1024, 1 << (int(cells) - 1).bit_length())
+    return _power_of_two(cells, 1024)
 
 
 def robot_capacity(robots: int) -> int:
     """The capacity class of N robots: the next power of two, at least 256, so a sweep's usual sizes
     (16 ... 256) share one state and its compiled kernels."""
-    return max(256, 1 << (int(robots) - 1).bit_length())
+    return _power_of_two(robots, 256)
 
 
 def hash_slots(robots: int) -> int:
     """Spatial-hash slots for N robots: a power of two, about four per robot, so few buckets collide."""
-    return max(64, 1 << (4 * int(robots) - 1).bit_length())
+    return _power_of_two(4 * robots, 64)
 
 
 def wall_clearance(occ: np.ndarray) -> np.ndarray:
@@ -210,8 +214,10 @@ class SwarmState:
         `robot_count` say them to Python, which slices the capacity-sized fields with them."""
         H, W = occ.shape
         Hd, Wd = density_free.shape
-        if H * W > self.cells or Hd * Wd > self.density_cells or disk.shape[0] != self.disk_size:
+        if H * W > self.cells or Hd * Wd > self.density_cells:
             raise ValueError(f"a {W} x {H} map does not fit a state of {self.cells} cells")
+        if disk.shape[0] != self.disk_size:
+            raise ValueError(f"a sensing disk of {disk.shape[0]} cells is not this state's {self.disk_size}")
         if not 0 < robots <= self.robot_capacity:
             raise ValueError(f"{robots} robots do not fit a state of {self.robot_capacity}")
         self.map_shape, self.density_shape, self.robot_count = (H, W), (Hd, Wd), robots
