@@ -10,9 +10,9 @@ import taichi as ti
 
 from space_ti.kernels.pheromone import field_value
 from space_ti.kernels.sensing import cell_of, density_cell_of, far_from_walls
-from space_ti.kernels.state import (C_DT, C_PROX, C_RADIUS, C_WHEEL_BASE, D_BUCKET_COLS, D_DH, D_DW, D_W, FAR,
+from space_ti.kernels.state import (C_DT, C_PROX, C_RADIUS, C_WHEEL_BASE, D_DH, D_DW, D_W, FAR,
                                     FREE, P_DN, P_GE, P_GR, P_V, P_WE, P_WF, P_WN, P_WO, P_WRHO, P_WT, PROX_RAYS)
-from space_ti.kernels.neighbours import bucket_near, query_span, slot_of
+from space_ti.kernels.neighbours import query_span, row_run
 
 vec2 = ti.math.vec2
 
@@ -147,14 +147,12 @@ def reactive_command(st: ti.template(), b: ti.i32, i: ti.i32) -> vec2:
     side = vec2(0.0, 0.0)
     x0, x1, y0, y1 = query_span(st, p, dn)
     for by in range(y0, y1 + 1):
-        for bx in range(x0, x1 + 1):
-            if bucket_near(st, p, bx, by, dn) == 0:
-                continue
-            bucket = by * st.dims[D_BUCKET_COLS] + bx
-            s = slot_of(st, bucket)
-            for q in range(st.hash_start[b, s], st.hash_start[b, s + 1]):
+        xa = x0
+        while xa <= x1:
+            xa, q0, q1, lo, hi = row_run(st, b, by, xa, x1)
+            for q in range(q0, q1):
                 j = st.hash_ids[b, q]
-                if j != i and st.bucket_of[b, j] == bucket:
+                if j != i and lo <= st.bucket_of[b, j] <= hi:
                     rel = st.pos[b, j] - p
                     d = rel.norm()
                     if d < dn and d > 1e-9:

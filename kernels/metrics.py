@@ -3,10 +3,9 @@ from integers and fixed-order sums."""
 
 import taichi as ti
 
-from space_ti.kernels.neighbours import query_span, slot_of
+from space_ti.kernels.neighbours import query_span, row_run
 from space_ti.kernels.sensing import far_from_walls
-from space_ti.kernels.state import (C_CONTACT, C_DT, C_RADIUS, C_STOP_AT_TARGET, C_TARGET_CELLS, D_BUCKET_COLS, D_H,
-                                     D_ROBOTS, D_W)
+from space_ti.kernels.state import C_CONTACT, C_DT, C_RADIUS, C_STOP_AT_TARGET, C_TARGET_CELLS, D_H, D_ROBOTS, D_W
 
 
 @ti.func
@@ -43,12 +42,12 @@ def measure(st: ti.template(), b: ti.i32, t: ti.i32):
         p = st.pos[b, i]
         x0, x1, y0, y1 = query_span(st, p, contact)
         for by in range(y0, y1 + 1):
-            for bx in range(x0, x1 + 1):
-                bucket = by * st.dims[D_BUCKET_COLS] + bx
-                s = slot_of(st, bucket)
-                for q in range(st.hash_start[b, s], st.hash_start[b, s + 1]):
+            xa = x0
+            while xa <= x1:
+                xa, q0, q1, lo, hi = row_run(st, b, by, xa, x1)
+                for q in range(q0, q1):
                     j = st.hash_ids[b, q]
-                    if j > i and st.bucket_of[b, j] == bucket and (st.pos[b, j] - p).norm() < contact:
+                    if j > i and lo <= st.bucket_of[b, j] <= hi and (st.pos[b, j] - p).norm() < contact:
                         pairs += 1
         walls += near_wall(st, b, i, radius + st.consts[C_CONTACT])
         path += st.vel[b, i].norm() * st.consts[C_DT]

@@ -1,16 +1,17 @@
 """Spatial hash for neighbour queries: robots counting-sorted by bucket, in robot order within a bucket.
 
-Buckets are square, `consts[C_BUCKET]` metres on a side; a bucket's id (row-major over the map) is hashed
-into a power-of-two table, and a query checks each entry's bucket id so hash collisions never duplicate or
-invent a neighbour. Building is O(N + table) per environment and serial, hence deterministic.
+Buckets are square, `consts[C_BUCKET]` metres on a side, with row-major ids over the map. The table tiles
+the map: slot (bx mod cols, by mod rows) of a cols x rows tile about twice the swarm's side when packed,
+so buckets share a slot only if a tile apart, and never in a crowd (a multiplicative hash put foreign
+entries in half the slots a dense crowd's queries read). A query reads each row of its span as runs of
+consecutive slots and checks each entry's bucket id, so sharing a slot never duplicates or invents a
+neighbour; entries come in bucket order, robot order within a bucket, whatever the table. Building is
+O(N + table) per environment and serial, hence deterministic.
 """
 
 import taichi as ti
 
-from space_ti.kernels.state import C_BUCKET, D_BUCKET_COLS, D_HASH, D_ROBOTS
-
-# Bucket edges and positions are rounded independently; a robot this close outside a bucket still counts.
-NEAR_SLACK = 1e-4
+from space_ti.kernels.state import C_BUCKET, D_BUCKET_COLS, D_HASH, D_HASH_COLS, D_ROBOTS
 
 
 @ti.func
@@ -20,8 +21,10 @@ def bucket_xy(st: ti.template(), p):
 
 
 @ti.func
-def slot_of(st: ti.template(), bucket: ti.i32) -> ti.i32:
-    return ti.cast((ti.cast(bucket, ti.u32) * ti.u32(2654435761)) >> 8, ti.i32) & (st.dims[D_HASH] - 1)
+def slot_of(st: ti.template(), bx: ti.i32, by: ti.i32) -> ti.i32:
+    """The slot of bucket (bx, by): its place in the table's tile, repeated over the map."""
+    cols = st.dims[D_HASH_COLS]
+    return (bx & (cols - 1)) | ((by * cols) & (st.dims[D_HASH] - 1))
 
 
 @ti.func
@@ -32,7 +35,7 @@ def build_hash(st: ti.template(), b: ti.i32):
         bx, by = bucket_xy(st, st.pos[b, i])
         bucket = by * st.dims[D_BUCKET_COLS] + bx
         st.bucket_of[b, i] = bucket
-        s = slot_of(st, bucket)
+        s = slot_of(st, bx, by)
         st.hash_fill[b, s] = st.hash_fill[b, s] + 1
     total = 0
     for s in range(st.dims[D_HASH]):
@@ -41,20 +44,11 @@ def build_hash(st: ti.template(), b: ti.i32):
         st.hash_fill[b, s] = 0
     st.hash_start[b, st.dims[D_HASH]] = total
     for i in range(st.dims[D_ROBOTS]):
-        s = slot_of(st, st.bucket_of[b, i])
+        bucket = st.bucket_of[b, i]
+        by = bucket // st.dims[D_BUCKET_COLS]
+        s = slot_of(st, bucket - by * st.dims[D_BUCKET_COLS], by)
         st.hash_ids[b, st.hash_start[b, s] + st.hash_fill[b, s]] = i
         st.hash_fill[b, s] = st.hash_fill[b, s] + 1
-
-
-@ti.func
-def bucket_near(st: ti.template(), p, bx: ti.i32, by: ti.i32, radius: ti.f32) -> ti.i32:
-    """Whether bucket (bx, by) of a query span may hold a robot within `radius` of p: the span is a
-    rectangle, so its corner buckets often lie wholly beyond the disk and need not be scanned."""
-    size = st.consts[C_BUCKET]
-    gx = ti.max(bx * size - p.x, 0.0, p.x - (bx + 1) * size)
-    gy = ti.max(by * size - p.y, 0.0, p.y - (by + 1) * size)
-    reach = radius + NEAR_SLACK
-    return ti.cast(gx * gx + gy * gy < reach * reach, ti.i32)
 
 
 @ti.func
@@ -63,3 +57,16 @@ def query_span(st: ti.template(), p, radius: ti.f32):
     bx, by = bucket_xy(st, p)
     reach = ti.cast(ti.ceil(radius / st.consts[C_BUCKET]), ti.i32)
     return ti.max(bx - reach, 0), ti.min(bx + reach, st.dims[D_BUCKET_COLS] - 1), ti.max(by - reach, 0), by + reach
+
+
+@ti.func
+def row_run(st: ti.template(), b: ti.i32, by: ti.i32, x0: ti.i32, x1: ti.i32):
+    """The hash entries of buckets x0 .. last of row `by`, for the longest run of them (last <= x1) whose
+    slots are consecutive, so one loop reads them: (last + 1, first entry, end entry, first bucket id,
+    last bucket id). An entry is the run's iff its bucket id lies in first .. last id; a query calls
+    again from last + 1 while that is within its span."""
+    last = ti.min(x1, x0 | (st.dims[D_HASH_COLS] - 1))
+    row = by * st.dims[D_BUCKET_COLS]
+    return (last + 1, st.hash_start[b, slot_of(st, x0, by)], st.hash_start[b, slot_of(st, last, by) + 1],
+            row + x0, row + last)
+

@@ -5,9 +5,9 @@ Robots are visited in id order and every push is applied at once, so the result 
 
 import taichi as ti
 
-from space_ti.kernels.neighbours import query_span, slot_of
+from space_ti.kernels.neighbours import query_span, row_run
 from space_ti.kernels.sensing import far_from_walls
-from space_ti.kernels.state import C_RADIUS, C_TOL, COLLISION_SWEEPS, D_BUCKET_COLS, D_H, D_ROBOTS, D_W
+from space_ti.kernels.state import C_RADIUS, C_TOL, COLLISION_SWEEPS, D_H, D_ROBOTS, D_W
 
 vec2 = ti.math.vec2
 # An overlap this small (0.1 mm, far below the tolerance, above float32 rounding of positions tens of
@@ -75,12 +75,12 @@ def resolve_collisions(st: ti.template(), b: ti.i32):
             moved = 0
             x0, x1, y0, y1 = query_span(st, st.pos[b, i], contact)
             for by in range(y0, y1 + 1):
-                for bx in range(x0, x1 + 1):
-                    bucket = by * st.dims[D_BUCKET_COLS] + bx
-                    s = slot_of(st, bucket)
-                    for q in range(st.hash_start[b, s], st.hash_start[b, s + 1]):
+                xa = x0
+                while xa <= x1:
+                    xa, q0, q1, lo, hi = row_run(st, b, by, xa, x1)
+                    for q in range(q0, q1):
                         j = st.hash_ids[b, q]
-                        if j != i and st.bucket_of[b, j] == bucket:
+                        if j != i and lo <= st.bucket_of[b, j] <= hi:
                             rel = st.pos[b, j] - st.pos[b, i]
                             d = rel.norm()
                             if d < contact - SETTLED:

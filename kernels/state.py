@@ -24,9 +24,10 @@ FAR = 1 << 30  # frontier distance of a cell no frontier can be reached from
 P_V, P_DN, P_WN, P_WO, P_WF, P_WE, P_WRHO, P_GE, P_GR, P_WT, P_PERSIST = range(11)
 NUM_PARAMS = 11
 
-# Sizes of the loaded scene: map and density grid in cells, bucket columns, robots, hash slots in use.
-D_W, D_H, D_DW, D_DH, D_BUCKET_COLS, D_ROBOTS, D_HASH = range(7)
-NUM_DIMS = 7
+# Sizes of the loaded scene: map and density grid in cells, bucket columns, robots, hash slots in use and
+# the columns of the hash's tile (see kernels/neighbours.py).
+D_W, D_H, D_DW, D_DH, D_BUCKET_COLS, D_ROBOTS, D_HASH, D_HASH_COLS = range(8)
+NUM_DIMS = 8
 
 # Constants of a state: columns of `consts[:]`.
 (C_RADIUS, C_CELL, C_DT, C_WHEEL_BASE, C_PROX, C_CONTACT, C_TOL, C_BUCKET, C_FIELD_PERIOD,
@@ -113,6 +114,11 @@ def robot_capacity(robots: int) -> int:
 def hash_slots(robots: int) -> int:
     """Spatial-hash slots for N robots: a power of two, about four per robot, so few buckets collide."""
     return _power_of_two(4 * robots, 64)
+
+
+def hash_tile_columns(slots: int) -> int:
+    """Columns of the square-ish tile of buckets the hash slots stand for: a power of two."""
+    return 1 << (slots.bit_length() // 2)
 
 
 def wall_clearance(occ: np.ndarray) -> np.ndarray:
@@ -223,7 +229,8 @@ class SwarmState:
         self.map_shape, self.density_shape, self.robot_count = (H, W), (Hd, Wd), robots
         dims = np.zeros(NUM_DIMS, np.int32)
         dims[[D_W, D_H, D_DW, D_DH, D_BUCKET_COLS]] = W, H, Wd, Hd, bucket_cols
-        dims[[D_ROBOTS, D_HASH]] = robots, hash_slots(robots)
+        slots = hash_slots(robots)
+        dims[[D_ROBOTS, D_HASH, D_HASH_COLS]] = robots, slots, hash_tile_columns(slots)
         self.dims.from_numpy(dims)
 
         def grid(values: np.ndarray, size: int, dtype) -> np.ndarray:

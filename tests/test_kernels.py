@@ -18,7 +18,7 @@ runtime.init()
 
 from space_ti.kernels.control import drive  # noqa: E402
 from space_ti.kernels.frontier import frontier_bfs  # noqa: E402
-from space_ti.kernels.neighbours import build_hash, query_span, slot_of  # noqa: E402
+from space_ti.kernels.neighbours import build_hash, query_span, row_run  # noqa: E402
 from space_ti.kernels.pheromone import deposit_weight, field_value, rebase_if_due  # noqa: E402
 from space_ti.kernels.physics import resolve_collisions  # noqa: E402
 from space_ti.kernels.sensing import refresh_visibility  # noqa: E402
@@ -188,25 +188,73 @@ def count_pairs(st: ti.template(), radius: ti.f32) -> ti.i32:
             p = st.pos[0, i]
             x0, x1, y0, y1 = query_span(st, p, radius)
             for by in range(y0, y1 + 1):
-                for bx in range(x0, x1 + 1):
-                    bucket = by * st.dims[S.D_BUCKET_COLS] + bx
-                    s = slot_of(st, bucket)
-                    for q in range(st.hash_start[0, s], st.hash_start[0, s + 1]):
+                xa = x0
+                while xa <= x1:
+                    xa, q0, q1, lo, hi = row_run(st, 0, by, xa, x1)
+                    for q in range(q0, q1):
                         j = st.hash_ids[0, q]
-                        if j > i and st.bucket_of[0, j] == bucket and (st.pos[0, j] - p).norm() < radius:
+                        if j > i and lo <= st.bucket_of[0, j] <= hi and (st.pos[0, j] - p).norm() < radius:
                             pairs += 1
     return pairs
 
 
+@ti.kernel
+def visit_order(st: ti.template(), i: ti.i32, radius: ti.f32, out: ti.template()) -> ti.i32:
+    """The robots a query from robot i reads, in the order it reads them."""
+    n = 0
+    for _ in range(1):
+        build_hash(st, 0)
+        x0, x1, y0, y1 = query_span(st, st.pos[0, i], radius)
+        for by in range(y0, y1 + 1):
+            xa = x0
+            while xa <= x1:
+                xa, q0, q1, lo, hi = row_run(st, 0, by, xa, x1)
+                for q in range(q0, q1):
+                    j = st.hash_ids[0, q]
+                    if lo <= st.bucket_of[0, j] <= hi:
+                        out[n] = j
+                        n += 1
+    return n
+
+
+# A 4.5 m query spans more bucket columns than the test state's hash tile has (16), so a row is read as
+# several runs and reaches some slots twice.
+QUERIES = ((W * CELL, 0.5), (1.0, 0.2), (0.6, 0.8), (W * CELL, 0.17), (W * CELL, 4.5))
+
+
 def test_neighbour_pairs_from_the_hash_match_brute_force(grid, rng):
     _, st = grid
-    for spread, radius in ((W * CELL, 0.5), (1.0, 0.2), (0.6, 0.8), (W * CELL, 0.17)):
+    for spread, radius in QUERIES:
         pos = (rng.random((N, 2)) * spread).astype(np.float32)
         pos[:4] = [[0.0, 0.0], [0.01, 0.0], [spread, spread], [0.0, spread]]  # map edges and corners
         st.pos.from_numpy(pos[None])
         d = np.linalg.norm(pos[None].astype(np.float64) - pos[:, None], axis=-1)
         want = int(np.triu(d < radius, k=1).sum())
         assert count_pairs(st, radius) == want
+
+
+def test_a_query_reads_its_span_in_bucket_order_then_robot_order(grid, rng):
+    """What sums over neighbours add up in, so results cannot depend on how buckets share slots."""
+    _, st = grid
+    assert S.hash_tile_columns(S.hash_slots(N)) < int(math.ceil(2 * 4.5 / 0.25)) + 1
+    out = ti.field(ti.i32, shape=N)
+    for spread, radius in QUERIES:
+        st.pos.from_numpy((rng.random((N, 2)) * spread).astype(np.float32)[None])
+        for i in (0, N // 2):
+            n = visit_order(st, i, radius, out)
+            bucket = st.bucket_of.to_numpy()[0, :N]
+            cols = st.dims.to_numpy()[S.D_BUCKET_COLS]
+            bx, by = bucket % cols, bucket // cols
+            x0, x1, y0, y1 = (int(v) for v in span_of(st, i, radius))
+            inside = np.nonzero((bx >= x0) & (bx <= x1) & (by >= y0) & (by <= y1))[0]
+            want = inside[np.lexsort((inside, bucket[inside]))]
+            assert out.to_numpy()[:n].tolist() == want.tolist()
+
+
+@ti.kernel
+def span_of(st: ti.template(), i: ti.i32, radius: ti.f32) -> ti.math.ivec4:
+    x0, x1, y0, y1 = query_span(st, st.pos[0, i], radius)
+    return ti.math.ivec4(x0, x1, y0, y1)
 
 
 # ---------------------------------------------------------------------------------------------- pheromone
