@@ -168,6 +168,9 @@ class Simulation:
         bucket_cols = int(math.ceil(W * plan.cell / bucket)) + 1
         self.density_free = density_grid(self.layout.reach, plan.cell, cfg.density_cell)
         reused = _pool.take(key)
+        # A new state allocates fields and compiles (or loads from Taichi's cache) its kernels: most of
+        # a sweep task's set-up when it happens; the sweep counts them.
+        self.new_state = reused is None
         if reused is not None:
             self.state, self.method = reused
         else:

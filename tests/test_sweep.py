@@ -147,6 +147,41 @@ def test_paper_presets_select_the_declared_maps():
     assert len(load_preset("paper-houseexpo", all_maps=True).map_globs) == 2
 
 
+def test_the_bench_sample_takes_each_n_and_method_once_and_every_map_as_often():
+    from collections import Counter
+
+    from space_ti.bench import PAPER_PRESETS, projection_sample
+
+    for name in PAPER_PRESETS:
+        full = expand(load_preset(name), MAPS)
+        sample = projection_sample(full, 2)
+        strata = [(t.robots, t.method) for t in sample]
+        assert len(strata) == len(set(strata)) and set(strata) == {(t.robots, t.method) for t in full}
+        uses = Counter(t.map_spec for t in sample)
+        assert set(uses) == {t.map_spec for t in full} and max(uses.values()) - min(uses.values()) <= 1
+        by_stratum = {(t.map_spec, t.robots, t.method): t for t in reversed(full)}
+        for t in sample:
+            assert t.runs == by_stratum[(t.map_spec, t.robots, t.method)].runs[:2]
+        assert projection_sample(full, None)[0].runs == by_stratum[(sample[0].map_spec, 16, sample[0].method)].runs
+
+
+def test_a_sweep_projected_from_itself_is_its_own_cost(tmp_path):
+    from space_ti.bench import WORKERS, project
+    from space_ti.sweep.runner import SweepStats
+
+    tasks = expand(load_preset(tiny(tmp_path, "own", methods=("frontier", "space"), robots=(16, 32), seeds=4,
+                                    batch=2)), MAPS)
+    stepping = {t.runs[0].key: 1.0 + i for i, t in enumerate(tasks)}
+    stats = SweepStats(tasks=len(tasks), states_built=4, setup_seconds=50.0, built_setup_seconds=44.0)
+    got = project(tasks, tasks, stepping, stats)
+    assert got["projected_stepping_s"] == pytest.approx(sum(stepping.values()))
+    assert got["projected_setup_s"] == pytest.approx(50.0)
+    assert got["projected_s"] == pytest.approx((sum(stepping.values()) + 50.0) / WORKERS)
+    half = [t for t in tasks if t.seeds[0] == 1]  # one task of each (N, method): stands for two
+    got = project(tasks, half, stepping, stats)
+    assert got["projected_stepping_s"] == pytest.approx(2 * sum(stepping[t.runs[0].key] for t in half))
+
+
 # ---------------------------------------------------------------------------------------------- sweeping
 @pytest.fixture(scope="module")
 def smoke_db(tmp_path_factory):
@@ -155,6 +190,7 @@ def smoke_db(tmp_path_factory):
     res = cli("sweep", "smoke", "--db", db, "--workers", "2")
     assert res.returncode == 0, res.stderr
     assert "4 runs done, 0 failed, 0 already stored" in res.stdout
+    assert "2 of 2 tasks building a state" in res.stdout  # one method each, so no state to reuse
     return db
 
 

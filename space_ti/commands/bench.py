@@ -8,7 +8,7 @@ from space_ti.io import check_writable, write_json
 
 def register(sub) -> None:
     p = sub.add_parser("bench", help="measure throughput, stage times, batching, start-up and memory")
-    p.add_argument("--quick", action="store_true", help="fewer swarm sizes and shorter timings (about 3 minutes)")
+    p.add_argument("--quick", action="store_true", help="fewer swarm sizes, shorter timings, 2 seeds a sample task (about 5 minutes)")
     p.add_argument("--json", metavar="out.json", help="write every figure to this file")
     p.set_defaults(func=main)
 

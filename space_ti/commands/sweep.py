@@ -78,7 +78,8 @@ def sweep_preset(preset_name: str, args, db: str, *, all_maps: bool = False, bat
           f"{stats.seconds:.0f} s, {stats.runs_per_minute:.1f} runs/min, "
           f"{stats.robot_ticks_per_second:,.0f} robot-ticks/s overall, "
           f"{stats.sim_robot_ticks_per_second:,.0f} per worker while stepping "
-          f"(set-up and kernel compiles {stats.setup_seconds:.0f} s, stepping {stats.sim_seconds:.0f} s)")
+          f"(set-up and kernel compiles {stats.setup_seconds:.0f} s, {stats.states_built} of {stats.tasks} tasks "
+          f"building a state; stepping {stats.sim_seconds:.0f} s)")
     return stats
 
 

@@ -28,6 +28,9 @@ class SweepStats:
     seconds: float = 0.0
     setup_seconds: float = 0.0  # summed over tasks: map loading and kernel compiles
     sim_seconds: float = 0.0    # summed over tasks: stepping only
+    tasks: int = 0
+    states_built: int = 0       # tasks that built a state (fields, kernels) rather than reusing one
+    built_setup_seconds: float = 0.0  # the set-up of those tasks
 
     @property
     def runs_per_minute(self) -> float:
@@ -77,8 +80,13 @@ class _Progress:
 def _store_result(store: Store, task: Task, sweep: str, out: dict, stats: SweepStats) -> None:
     doc = task.to_dict()
     first = out["results"][0]
-    stats.setup_seconds += first.get("setup_seconds") or 0.0
+    setup = first.get("setup_seconds") or 0.0
+    stats.setup_seconds += setup
     stats.sim_seconds += first.get("run_seconds") or 0.0
+    stats.tasks += 1
+    if out.get("new_state"):
+        stats.states_built += 1
+        stats.built_setup_seconds += setup
     for result in out["results"]:
         store.put(result_row(doc, sweep, result, out["versions"]))
         if result["status"] == "ok":

@@ -74,6 +74,7 @@ def run_task(task: dict) -> dict:
             raise RuntimeError(f"map {task['map_spec']} changed since the sweep started")
         seeds = [seed for _, seed in task["runs"]]
         sim = Simulation(Scene(plan, task["method"], task["robots"]), config, seeds=seeds, threads=1)
+        new_state = sim.new_state
         t1 = time.perf_counter()
         try:
             sim.run()
@@ -92,4 +93,4 @@ def run_task(task: dict) -> dict:
     for (key, seed), m in zip(task["runs"], metrics):
         results.append({"key": key, "seed": seed, "status": "ok", "metrics": m, "setup_seconds": t1 - t0,
                         "run_seconds": t2 - t1, "robot_ticks": int(m["ticks"]) * task["robots"]})
-    return {"results": results, "versions": versions(), "wall_seconds": t2 - t0}
+    return {"results": results, "versions": versions(), "wall_seconds": t2 - t0, "new_state": new_state}
