@@ -7,18 +7,23 @@ from space_ti.io import check_writable, write_json
 
 
 def register(sub) -> None:
-    p = sub.add_parser("bench", help="measure throughput, stage times, batching, start-up and memory")
-    p.add_argument("--quick", action="store_true", help="fewer swarm sizes, shorter timings, 2 seeds a sample task (about 5 minutes)")
+    p = sub.add_parser("bench", help="measure throughput, stage times, batching, start-up, memory and the "
+                                     "projected paper sweep")
+    p.add_argument("--quick", action="store_true",
+                   help="fewer swarm sizes, shorter timings, 2 seeds a sample task (about 5 minutes)")
     p.add_argument("--json", metavar="out.json", help="write every figure to this file")
     p.set_defaults(func=main)
 
 
 def main(args) -> int:
     from space_ti import bench
+    from space_ti.sweep.preset import load_preset, map_specs
 
     if args.json:
         check_writable(args.json)
-    missing = [rel for rel, _ in bench.MAPS.values() if not (bench.MAPS_DIR / rel).is_file()]
+    needed = [rel for rel, _ in bench.MAPS.values()]
+    needed += [spec for name in bench.PAPER_PRESETS for spec in map_specs(load_preset(name), bench.MAPS_DIR)]
+    missing = [rel for rel in needed if not (bench.MAPS_DIR / rel).is_file()]
     if missing:
         raise SpaceError(f"bench needs the real maps under {bench.MAPS_DIR}; missing {missing[0]}")
     res = bench.suite(args.quick, log=lambda line: print(line, flush=True))
