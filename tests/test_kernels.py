@@ -180,25 +180,6 @@ def test_every_cell_with_a_clear_straight_line_is_seen(grid):
 
 # ---------------------------------------------------------------------------------------------- spatial hash
 @ti.kernel
-def count_pairs(st: ti.template(), radius: ti.f32) -> ti.i32:
-    pairs = 0
-    for _ in range(1):  # serial, like the tick
-        build_hash(st, 0)
-        for i in range(st.dims[S.D_ROBOTS]):
-            p = st.pos[0, i]
-            x0, x1, y0, y1 = query_span(st, p, radius)
-            for by in range(y0, y1 + 1):
-                xa = x0
-                while xa <= x1:
-                    xa, q0, q1, lo, hi = row_run(st, 0, by, xa, x1)
-                    for q in range(q0, q1):
-                        j = st.hash_ids[0, q]
-                        if j > i and lo <= st.bucket_of[0, j] <= hi and (st.pos[0, j] - p).norm() < radius:
-                            pairs += 1
-    return pairs
-
-
-@ti.kernel
 def visit_order(st: ti.template(), i: ti.i32, radius: ti.f32, out: ti.template()) -> ti.i32:
     """The robots a query from robot i reads, in the order it reads them."""
     n = 0
@@ -223,14 +204,20 @@ QUERIES = ((W * CELL, 0.5), (1.0, 0.2), (0.6, 0.8), (W * CELL, 0.17), (W * CELL,
 
 
 def test_neighbour_pairs_from_the_hash_match_brute_force(grid, rng):
+    """Each query finds every robot within its radius, once: a robot missed or read twice changes the count."""
     _, st = grid
+    out = ti.field(ti.i32, shape=N)
     for spread, radius in QUERIES:
         pos = (rng.random((N, 2)) * spread).astype(np.float32)
         pos[:4] = [[0.0, 0.0], [0.01, 0.0], [spread, spread], [0.0, spread]]  # map edges and corners
         st.pos.from_numpy(pos[None])
         d = np.linalg.norm(pos[None].astype(np.float64) - pos[:, None], axis=-1)
-        want = int(np.triu(d < radius, k=1).sum())
-        assert count_pairs(st, radius) == want
+        got = 0
+        for i in range(N):
+            n = visit_order(st, i, radius, out)
+            js = out.to_numpy()[:n]
+            got += int(((js > i) & (d[i, js] < radius)).sum())
+        assert got == int(np.triu(d < radius, k=1).sum())
 
 
 def test_a_query_reads_its_span_in_bucket_order_then_robot_order(grid, rng):
