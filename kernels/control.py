@@ -10,8 +10,7 @@ import taichi as ti
 
 from space_ti.kernels.pheromone import field_value
 from space_ti.kernels.sensing import cell_of, density_cell_of, far_from_walls
-from space_ti.kernels.state import (C_DT, C_PROX, C_RADIUS, C_WHEEL_BASE, D_DH, D_DW, D_W, FAR,
-                                    FREE, P_DN, P_GE, P_GR, P_V, P_WE, P_WF, P_WN, P_WO, P_WRHO, P_WT, PROX_RAYS)
+from space_ti.kernels.state import C, D_DH, D_DW, D_W, FAR, FREE, P, PROX_RAYS
 from space_ti.kernels.neighbours import query_span, row_run
 
 vec2 = ti.math.vec2
@@ -51,7 +50,7 @@ def distance_gradient(st: ti.template(), b: ti.i32, c: ti.i32) -> vec2:
 def explore_gradient(st: ti.template(), b: ti.i32, c: ti.i32, t: ti.i32) -> vec2:
     """Gradient of phi_e on the occupancy grid; cells not known to be free are flat."""
     W = st.dims[D_W]
-    gamma = st.params[b, P_GE]
+    gamma = st.params[b, P.gamma_e]
     v0 = field_value(st.phi_v, st.phi_base, st.pow_e, b, c, t, gamma)
     nb = ti.Vector([v0, v0, v0, v0])
     for k in ti.static(range(4)):
@@ -68,7 +67,7 @@ def density_gradient(st: ti.template(), b: ti.i32, p, t: ti.i32) -> vec2:
     c = density_cell_of(st, p)
     cy = c // Wd
     cx = c - cy * Wd
-    gamma = st.params[b, P_GR]
+    gamma = st.params[b, P.gamma_rho]
     v0 = field_value(st.rho_v, st.rho_base, st.pow_r, b, c, t, gamma)
     nb = ti.Vector([v0, v0, v0, v0])
     for k in ti.static(range(4)):
@@ -86,11 +85,11 @@ def field_guidance(st: ti.template(), b: ti.i32, i: ti.i32, t: ti.i32) -> vec2:
     """g_i = w_f unit(-grad D_f) + w_e unit(-grad phi_e) + w_rho unit(-grad rho), world frame (eq. 3).
     The method's choice of terms arrives as effective weights in `params` (zero for an unused term)."""
     c = cell_of(st, st.pos[b, i])
-    g = st.params[b, P_WF] * unit(-distance_gradient(st, b, c))
-    if st.params[b, P_WE] > 0.0:
-        g += st.params[b, P_WE] * unit(-explore_gradient(st, b, c, t))
-    if st.params[b, P_WRHO] > 0.0:
-        g += st.params[b, P_WRHO] * unit(-density_gradient(st, b, st.pos[b, i], t))
+    g = st.params[b, P.w_f] * unit(-distance_gradient(st, b, c))
+    if st.params[b, P.w_e] > 0.0:
+        g += st.params[b, P.w_e] * unit(-explore_gradient(st, b, c, t))
+    if st.params[b, P.w_rho] > 0.0:
+        g += st.params[b, P.w_rho] * unit(-density_gradient(st, b, st.pos[b, i], t))
     return g
 
 
@@ -100,9 +99,9 @@ def proximity_vector(st: ti.template(), b: ti.i32, i: ti.i32) -> vec2:
     p = st.pos[b, i]
     th = st.theta[b, i]
     ct, sn = ti.cos(th), ti.sin(th)
-    radius = st.consts[C_RADIUS]
-    reach = st.consts[C_PROX]
-    step = 0.5 * st.consts[1]
+    radius = st.consts[C.robot_radius]
+    reach = st.consts[C.proximity_range]
+    step = 0.5 * st.consts[C.cell_size]
     steps = ti.cast(ti.ceil(reach / step), ti.i32)
     acc = vec2(0.0, 0.0)
     total = 0.0
@@ -133,7 +132,7 @@ def reactive_command(st: ti.template(), b: ti.i32, i: ti.i32) -> vec2:
     """Layer 2 (eq. 4): u_i = R(theta)^T g_i + w_n sum a(d)(-b_ij) + w_o r_i, then the paper's forward and
     turn rates. Returns (linear speed, angular rate) from the clamped wheel speeds.
 
-    The handed tangential term (weight P_WT, zero except for the lane method) sidesteps to the right of the
+    The handed tangential term (weight P.w_t, zero except for the lane method) sidesteps to the right of the
     line of sight for a neighbour ahead that is closing in.
     """
     p = st.pos[b, i]
@@ -141,8 +140,8 @@ def reactive_command(st: ti.template(), b: ti.i32, i: ti.i32) -> vec2:
     ct, sn = ti.cos(th), ti.sin(th)
     g = st.guide[b, i]
     u = vec2(ct * g.x + sn * g.y, -sn * g.x + ct * g.y)
-    dn = st.params[b, P_DN]
-    wt = st.params[b, P_WT]
+    dn = st.params[b, P.d_n]
+    wt = st.params[b, P.w_t]
     push = vec2(0.0, 0.0)
     side = vec2(0.0, 0.0)
     x0, x1, y0, y1 = query_span(st, p, dn)
@@ -162,22 +161,22 @@ def reactive_command(st: ti.template(), b: ti.i32, i: ti.i32) -> vec2:
                         push -= a * br
                         if wt > 0.0 and br.x > 0.0 and (st.vel[b, j] - st.vel[b, i]).dot(bw) < 0.0:
                             side += a * vec2(br.y, -br.x)
-    u += st.params[b, P_WN] * push + wt * side + st.params[b, P_WO] * proximity_vector(st, b, i)
+    u += st.params[b, P.w_n] * push + wt * side + st.params[b, P.w_o] * proximity_vector(st, b, i)
     e = 0.0
     if u.norm() > 1e-12:
         e = ti.atan2(u.y, u.x)
-    v = st.params[b, P_V]
+    v = st.params[b, P.wheel_speed]
     forward = v * ti.max(0.0, ti.cos(e))
     turn = v * ti.tanh(2.0 * e)
     left = ti.min(ti.max(forward - turn, -v), v)
     right = ti.min(ti.max(forward + turn, -v), v)
-    return vec2(0.5 * (left + right), (right - left) / st.consts[C_WHEEL_BASE])
+    return vec2(0.5 * (left + right), (right - left) / st.consts[C.wheel_base])
 
 
 @ti.func
 def drive(st: ti.template(), b: ti.i32, i: ti.i32, cmd):
     """Differential-drive pose integration over one tick (midpoint heading)."""
-    dt = st.consts[C_DT]
+    dt = st.consts[C.tick]
     th = st.theta[b, i]
     mid = th + 0.5 * cmd.y * dt
     step = cmd.x * dt * vec2(ti.cos(mid), ti.sin(mid))

@@ -5,12 +5,12 @@ import taichi as ti
 
 from space_ti.kernels.neighbours import query_span, row_run
 from space_ti.kernels.sensing import far_from_walls
-from space_ti.kernels.state import C_CONTACT, C_DT, C_RADIUS, C_STOP_AT_TARGET, C_TARGET_CELLS, D_H, D_ROBOTS, D_W
+from space_ti.kernels.state import C, D_H, D_ROBOTS, D_W
 
 
 @ti.func
 def near_wall(st: ti.template(), b: ti.i32, i: ti.i32, reach: ti.f32) -> ti.i32:
-    cell = st.consts[1]
+    cell = st.consts[C.cell_size]
     p = st.pos[b, i]
     span = ti.cast(ti.ceil(reach / cell), ti.i32)
     if far_from_walls(st, p, reach) == 1:
@@ -31,10 +31,13 @@ def near_wall(st: ti.template(), b: ti.i32, i: ti.i32, reach: ti.f32) -> ti.i32:
 
 @ti.func
 def measure(st: ti.template(), b: ti.i32, t: ti.i32):
-    """Contacts (robot pairs with centres closer than 2r + clearance), robots within the clearance of a
-    wall, path driven this tick, and coverage; marks the environment done at the coverage target."""
-    radius = st.consts[C_RADIUS]
-    contact = 2.0 * radius + st.consts[C_CONTACT]
+    """The tick's velocities (displacement since `drive` over the tick), contacts (robot pairs with centres
+    closer than 2r + clearance), robots within the clearance of a wall, path driven this tick, and
+    coverage; marks the environment done at the coverage target."""
+    for i in range(st.dims[D_ROBOTS]):
+        st.vel[b, i] = (st.pos[b, i] - st.prev[b, i]) / st.consts[C.tick]
+    radius = st.consts[C.robot_radius]
+    contact = 2.0 * radius + st.consts[C.contact_clearance]
     pairs = 0
     walls = 0
     path = 0.0
@@ -49,11 +52,11 @@ def measure(st: ti.template(), b: ti.i32, t: ti.i32):
                     j = st.hash_ids[b, q]
                     if j > i and lo <= st.bucket_of[b, j] <= hi and (st.pos[b, j] - p).norm() < contact:
                         pairs += 1
-        walls += near_wall(st, b, i, radius + st.consts[C_CONTACT])
-        path += st.vel[b, i].norm() * st.consts[C_DT]
+        walls += near_wall(st, b, i, radius + st.consts[C.contact_clearance])
+        path += st.vel[b, i].norm() * st.consts[C.tick]
     st.contact_curve[b, t] = pairs
     st.wall_curve[b, t] = walls
     st.path_curve[b, t] = path
     st.cover_curve[b, t] = st.covered[b]
-    if st.consts[C_STOP_AT_TARGET] > 0.0 and ti.cast(st.covered[b], ti.f32) >= st.consts[C_TARGET_CELLS]:
+    if st.consts[C.stop_at_target] > 0.0 and ti.cast(st.covered[b], ti.f32) >= st.consts[C.target_cells]:
         st.done[b] = 1

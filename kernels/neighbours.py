@@ -1,6 +1,6 @@
 """Spatial hash for neighbour queries: robots counting-sorted by bucket, in robot order within a bucket.
 
-Buckets are square, `consts[C_BUCKET]` metres on a side, with row-major ids over the map. The table tiles
+Buckets are square, `consts[C.bucket]` metres on a side, with row-major ids over the map. The table tiles
 the map: slot (bx mod cols, by mod rows) of a cols x rows tile about twice the swarm's side when packed,
 so buckets share a slot only if a tile apart, and never within a crowd (with a multiplicative hash, half
 the entries a dense crowd's queries read were other buckets' robots). A query reads each row of its span
@@ -11,12 +11,12 @@ Building is O(N + table) per environment and serial, hence deterministic.
 
 import taichi as ti
 
-from space_ti.kernels.state import C_BUCKET, D_BUCKET_COLS, D_HASH, D_HASH_COLS, D_ROBOTS
+from space_ti.kernels.state import C, D_BUCKET_COLS, D_HASH, D_HASH_COLS, D_ROBOTS
 
 
 @ti.func
 def bucket_xy(st: ti.template(), p):
-    inv = 1.0 / st.consts[C_BUCKET]
+    inv = 1.0 / st.consts[C.bucket]
     return ti.max(ti.cast(ti.floor(p.x * inv), ti.i32), 0), ti.max(ti.cast(ti.floor(p.y * inv), ti.i32), 0)
 
 
@@ -55,7 +55,7 @@ def build_hash(st: ti.template(), b: ti.i32):
 def query_span(st: ti.template(), p, radius: ti.f32):
     """Bucket rectangle (x0, x1, y0, y1), inclusive, that holds every robot within `radius` of p."""
     bx, by = bucket_xy(st, p)
-    reach = ti.cast(ti.ceil(radius / st.consts[C_BUCKET]), ti.i32)
+    reach = ti.cast(ti.ceil(radius / st.consts[C.bucket]), ti.i32)
     return ti.max(bx - reach, 0), ti.min(bx + reach, st.dims[D_BUCKET_COLS] - 1), ti.max(by - reach, 0), by + reach
 
 

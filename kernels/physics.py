@@ -7,7 +7,7 @@ import taichi as ti
 
 from space_ti.kernels.neighbours import query_span, row_run
 from space_ti.kernels.sensing import far_from_walls
-from space_ti.kernels.state import C_RADIUS, C_TOL, COLLISION_SWEEPS, D_H, D_ROBOTS, D_W
+from space_ti.kernels.state import C, COLLISION_SWEEPS, D_H, D_ROBOTS, D_W
 
 vec2 = ti.math.vec2
 # An overlap this small (0.1 mm, far below the tolerance, above float32 rounding of positions tens of
@@ -19,8 +19,8 @@ SETTLED = 1e-4
 def push_out_of_walls(st: ti.template(), b: ti.i32, i: ti.i32) -> ti.f32:
     """Move robot i so its disk clears every obstacle cell; returns the deepest penetration found. Most
     robots are far from any wall, which the clearance bound of their cell tells without a scan."""
-    cell = st.consts[1]
-    radius = st.consts[C_RADIUS]
+    cell = st.consts[C.cell_size]
+    radius = st.consts[C.robot_radius]
     p = st.pos[b, i]
     span = ti.cast(ti.ceil(radius / cell), ti.i32)
     if far_from_walls(st, p, radius) == 1:
@@ -62,7 +62,7 @@ def resolve_collisions(st: ti.template(), b: ti.i32):
     robots still being pushed, not the whole swarm. (Checking each pair only once per sweep measured
     slower: 12.1 against 8.1 collision CPU-ms per tick at KTH N = 4096.)
     """
-    radius = st.consts[C_RADIUS]
+    radius = st.consts[C.robot_radius]
     contact = 2.0 * radius
     for i in range(st.dims[D_ROBOTS]):
         st.unsettled[b, i] = 1
@@ -97,5 +97,5 @@ def resolve_collisions(st: ti.template(), b: ti.i32):
             worst = ti.max(worst, deepest)
             if moved == 1 or deepest > SETTLED:
                 st.unsettled[b, i] = 1
-        if worst <= st.consts[C_TOL]:
+        if worst <= st.consts[C.overlap_tolerance]:
             break

@@ -3,13 +3,12 @@
 import taichi as ti
 
 from space_ti.kernels.pheromone import deposit_weight, rebase_if_due
-from space_ti.kernels.state import (C_DENSITY_CELL, D_DH, D_DW, D_H, D_ROBOTS, D_W, FREE, OBSTACLE, P_GE, P_GR,
-                                    UNKNOWN)
+from space_ti.kernels.state import C, D_DH, D_DW, D_H, D_ROBOTS, D_W, FREE, OBSTACLE, P, UNKNOWN
 
 
 @ti.func
 def cell_of(st: ti.template(), p) -> ti.i32:
-    inv = 1.0 / st.consts[1]
+    inv = 1.0 / st.consts[C.cell_size]
     cx = ti.min(ti.max(ti.cast(ti.floor(p.x * inv), ti.i32), 0), st.dims[D_W] - 1)
     cy = ti.min(ti.max(ti.cast(ti.floor(p.y * inv), ti.i32), 0), st.dims[D_H] - 1)
     return cy * st.dims[D_W] + cx
@@ -24,12 +23,12 @@ CLEAR_MARGIN = 1e-3
 def far_from_walls(st: ti.template(), p, reach: ti.f32) -> ti.i32:
     """Whether no wall cell lies within `reach` of point p, from the clearance bound of p's cell: wall
     tests of robots in open space need no scan."""
-    return ti.cast(st.clearance[cell_of(st, p)] * st.consts[1] > reach + CLEAR_MARGIN, ti.i32)
+    return ti.cast(st.clearance[cell_of(st, p)] * st.consts[C.cell_size] > reach + CLEAR_MARGIN, ti.i32)
 
 
 @ti.func
 def density_cell_of(st: ti.template(), p) -> ti.i32:
-    inv = 1.0 / st.consts[C_DENSITY_CELL]
+    inv = 1.0 / st.consts[C.density_cell]
     cx = ti.min(ti.max(ti.cast(ti.floor(p.x * inv), ti.i32), 0), st.dims[D_DW] - 1)
     cy = ti.min(ti.max(ti.cast(ti.floor(p.y * inv), ti.i32), 0), st.dims[D_DH] - 1)
     return cy * st.dims[D_DW] + cx
@@ -121,8 +120,8 @@ def deposit_density(st: ti.template(), b: ti.i32, i: ti.i32, w: ti.f32):
 @ti.func
 def prepare_deposits(st: ti.template(), b: ti.i32, t: ti.i32) -> ti.math.vec2:
     """Rebase the fields if due; the weights of tick t's unit deposits (explore, density)."""
-    ge = st.params[b, P_GE]
-    gr = st.params[b, P_GR]
+    ge = st.params[b, P.gamma_e]
+    gr = st.params[b, P.gamma_rho]
     rebase_if_due(st.phi_v, st.phi_base, st.pow_e, b, t, ge, st.dims[D_W] * st.dims[D_H])
     rebase_if_due(st.rho_v, st.rho_base, st.pow_r, b, t, gr, st.dims[D_DW] * st.dims[D_DH])
     return ti.math.vec2(deposit_weight(st.phi_base, st.pow_e, b, t, ge),
@@ -130,15 +129,19 @@ def prepare_deposits(st: ti.template(), b: ti.i32, t: ti.i32) -> ti.math.vec2:
 
 
 @ti.func
-def sense_and_deposit(st: ti.template(), b: ti.i32, t: ti.i32):
-    """Layer 1a for every robot of environment b, in robot order (so sums are in a fixed order).
-
-    What a robot sees depends only on its cell, so the visible set is recomputed only when it changes cell.
-    """
-    w = prepare_deposits(st, b, t)
+def sense_all(st: ti.template(), b: ti.i32):
+    """Layer 1a for every robot of environment b, in robot order. What a robot sees depends only on its
+    cell, so the visible set is recomputed only when it changes cell."""
     for i in range(st.dims[D_ROBOTS]):
         c0 = cell_of(st, st.pos[b, i])
         if c0 != st.vis_cell[b, i]:
             refresh_visibility(st, b, i, c0)
+
+
+@ti.func
+def deposit_all(st: ti.template(), b: ti.i32, t: ti.i32):
+    """Every robot's unit deposits of tick t, in robot order (so sums are in a fixed order)."""
+    w = prepare_deposits(st, b, t)
+    for i in range(st.dims[D_ROBOTS]):
         deposit_explore(st, b, i, w[0])
         deposit_density(st, b, i, w[1])

@@ -16,23 +16,46 @@ import functools
 import numpy as np
 import taichi as ti
 
+from space_ti.config import hot_names, kernel_constant_names
+
 # Unknown / free / obstacle, as stored in `known`.
 UNKNOWN, FREE, OBSTACLE = 0, 1, 2
 FAR = 1 << 30  # frontier distance of a cell no frontier can be reached from
 
+
+
+class Columns:
+    """Named columns of a packed row of float32 values: `P.w_e` is the column of w_e, a Python int, so a
+    kernel reading `st.params[b, P.w_e]` compiles it to a constant index."""
+
+    def __init__(self, names):
+        self.names = tuple(names)
+        for k, name in enumerate(self.names):
+            setattr(self, name, k)
+
+    def __len__(self) -> int:
+        return len(self.names)
+
+    def pack(self, values) -> np.ndarray:
+        """The row of `values` (a mapping by name, which must name every column)."""
+        return np.array([values[name] for name in self.names], np.float32)
+
+    def unpack(self, row) -> dict[str, float]:
+        return {name: float(row[k]) for k, name in enumerate(self.names)}
+
+
 # Hot parameters: columns of `params[b, :]`, written from Python, read every tick.
-P_V, P_DN, P_WN, P_WO, P_WF, P_WE, P_WRHO, P_GE, P_GR, P_WT, P_PERSIST = range(11)
-NUM_PARAMS = 11
+P = Columns(hot_names())
 
 # Sizes of the loaded scene: map and density grid in cells, bucket columns, robots, hash slots in use and
 # the columns of the hash's tile (see kernels/neighbours.py).
 D_W, D_H, D_DW, D_DH, D_BUCKET_COLS, D_ROBOTS, D_HASH, D_HASH_COLS = range(8)
 NUM_DIMS = 8
 
-# Constants of a state: columns of `consts[:]`.
-(C_RADIUS, C_CELL, C_DT, C_WHEEL_BASE, C_PROX, C_CONTACT, C_TOL, C_BUCKET, C_FIELD_PERIOD,
- C_TARGET_CELLS, C_STOP_AT_TARGET, C_DENSITY_CELL) = range(12)
-NUM_CONSTS = 12
+# Constants of a run: columns of `consts[:]`, the configuration's kernel constants and what a run derives
+# from the configuration and its scene (spatial-hash bucket side in metres, T_f in ticks, the covered cells
+# that end a run, whether reaching them does).
+C = Columns(kernel_constant_names() + ["bucket", "field_period_ticks", "target_cells", "stop_at_target"])
 
 POW_TABLE = 1 << 14  # gamma^k is looked up for k below this, computed beyond it
 PROX_RAYS = 24  # the foot-bot's ring of proximity sensors
@@ -169,12 +192,12 @@ class SwarmState:
         self.disk = place(ti.i32, (K, 8))
         self.disk_rows = place(ti.i32, (rows.shape[0], 3))
         self.disk_order = place(ti.i32, (K,))
-        self.consts = place(ti.f32, (NUM_CONSTS,))
+        self.consts = place(ti.f32, (len(C),))
         # Per environment.
         self.seed = place(ti.i32, (B,))
         self.tick = place(ti.i32, (B,))
         self.done = place(ti.i32, (B,))
-        self.params = place(ti.f32, (B, NUM_PARAMS))
+        self.params = place(ti.f32, (B, len(P)))
         self.pow_e = place(ti.f32, (B, POW_TABLE))
         self.pow_r = place(ti.f32, (B, POW_TABLE))
         self.known = place(ti.i8, (B, cells))

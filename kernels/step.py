@@ -1,4 +1,9 @@
-"""The tick, as named phases in a fixed order (ARGoS-style), fused into one kernel.
+"""The tick: named phases in a fixed order (the paper's Algorithm 1), fused into one kernel.
+
+Every phase is a Taichi function of (state, method, environment, tick). Three phase lists are the three
+kinds of tick: tick -1 places the robots, tick 0 senses and builds the first fields without moving, and
+every later tick is TICK. The same names drive the bench's per-stage kernels (space_ti.bench_phases) and
+the NumPy reference (space_ti.reference.PHASES).
 
 A launch costs tens of microseconds here, so one launch runs many ticks: environments run in parallel
 and each runs its ticks serially, robot by robot. That order is what makes a run bit-identical whatever
@@ -9,44 +14,20 @@ import math
 
 import taichi as ti
 
-from space_ti.kernels.control import drive, reactive_command
+from space_ti.kernels import control, metrics, physics, sensing
 from space_ti.kernels.frontier import frontier_bfs
-from space_ti.kernels.metrics import measure
 from space_ti.kernels.neighbours import build_hash
 from space_ti.kernels.pheromone import rebase
-from space_ti.kernels.physics import resolve_collisions
 from space_ti.kernels.rng import STREAM_HEADING, STREAM_PLACEMENT, uniform
-from space_ti.kernels.sensing import sense_and_deposit
-from space_ti.kernels.state import (C_CONTACT, C_DT, C_FIELD_PERIOD, D_DH, D_DW, D_H, D_ROBOTS, D_W, P_GE, P_GR,
-                                    UNKNOWN)
+from space_ti.kernels.state import C, D_DH, D_DW, D_H, D_ROBOTS, D_W, P, UNKNOWN
 
 
 @ti.func
-def update_fields(st: ti.template(), method: ti.template(), b: ti.i32, t: ti.i32):
-    if t % ti.cast(st.consts[C_FIELD_PERIOD], ti.i32) == 0:
-        frontier_bfs(st, b)
-        method.update_fields(st, b, t)
-
-
-@ti.func
-def act(st: ti.template(), method: ti.template(), b: ti.i32, t: ti.i32):
-    """Guidance (per method), then the shared reactive layer, all decided from the same positions; then
-    every robot drives."""
-    for i in range(st.dims[D_ROBOTS]):
-        st.guide[b, i] = method.guidance(st, b, i, t)
-    for i in range(st.dims[D_ROBOTS]):
-        st.cmd[b, i] = reactive_command(st, b, i)
-    for i in range(st.dims[D_ROBOTS]):
-        st.prev[b, i] = st.pos[b, i]
-        drive(st, b, i, st.cmd[b, i])
-
-
-@ti.func
-def scatter(st: ti.template(), b: ti.i32):
+def scatter(st: ti.template(), method: ti.template(), b: ti.i32, t: ti.i32):
     """Seeded start: each robot moves up to gap/2 off its lattice point (so disks still do not overlap)
     and gets a uniform random heading."""
     seed = st.seed[b]
-    gap = st.consts[C_CONTACT]
+    gap = st.consts[C.contact_clearance]
     for i in range(st.dims[D_ROBOTS]):
         a = 2.0 * math.pi * uniform(seed, i, 0, STREAM_PLACEMENT)
         r = 0.5 * gap * ti.sqrt(uniform(seed, i, 1, STREAM_PLACEMENT))
@@ -55,31 +36,84 @@ def scatter(st: ti.template(), b: ti.i32):
 
 
 @ti.func
-def tick(st: ti.template(), method: ti.template(), b: ti.i32, t: ti.i32):
-    """Tick t >= 1 in full. Tick -1 places the robots (scatter, then contacts resolved) and tick 0 senses
-    and builds the fields without moving: the start shares the tick's phases, so it adds no kernel to
-    parse and compile."""
-    if t >= 0:
-        # sense -> deposit -> evaporate (implicit in the scaled fields)
-        sense_and_deposit(st, b, t)
-        # fields (D_f every T_f ticks, plus whatever the method keeps)
-        update_fields(st, method, b, t)
-    if t > 0:
-        # guidance -> reactive layer -> drive
-        act(st, method, b, t)
-    if t < 0:
-        scatter(st, b)
-    if t != 0:
-        # collide
-        build_hash(st, b)
-        resolve_collisions(st, b)
+def stand(st: ti.template(), method: ti.template(), b: ti.i32, t: ti.i32):
+    """The robots stand where they were placed: the velocity `measure` reads is zero."""
+    for i in range(st.dims[D_ROBOTS]):
+        st.prev[b, i] = st.pos[b, i]
+
+
+@ti.func
+def sense(st: ti.template(), method: ti.template(), b: ti.i32, t: ti.i32):
+    sensing.sense_all(st, b)
+
+
+@ti.func
+def deposit(st: ti.template(), method: ti.template(), b: ti.i32, t: ti.i32):
+    """Unit deposits; evaporation is implicit in the scaled fields (kernels/pheromone.py)."""
+    sensing.deposit_all(st, b, t)
+
+
+@ti.func
+def fields(st: ti.template(), method: ti.template(), b: ti.i32, t: ti.i32):
+    """Every T_f ticks: D_f, then whatever fields the method keeps."""
+    if t % ti.cast(st.consts[C.field_period_ticks], ti.i32) == 0:
+        frontier_bfs(st, b)
+        method.update_fields(st, b, t)
+
+
+@ti.func
+def guidance(st: ti.template(), method: ti.template(), b: ti.i32, t: ti.i32):
+    for i in range(st.dims[D_ROBOTS]):
+        st.guide[b, i] = method.guidance(st, b, i, t)
+
+
+@ti.func
+def react(st: ti.template(), method: ti.template(), b: ti.i32, t: ti.i32):
+    """The shared reactive layer, every robot deciding from the same positions."""
+    for i in range(st.dims[D_ROBOTS]):
+        st.cmd[b, i] = control.reactive_command(st, b, i)
+
+
+@ti.func
+def drive(st: ti.template(), method: ti.template(), b: ti.i32, t: ti.i32):
+    for i in range(st.dims[D_ROBOTS]):
+        st.prev[b, i] = st.pos[b, i]
+        control.drive(st, b, i, st.cmd[b, i])
+
+
+@ti.func
+def collide(st: ti.template(), method: ti.template(), b: ti.i32, t: ti.i32):
+    """Robots have moved: the solver's queries need the hash of the moved positions, and `measure` and the
+    next tick's queries the hash of the settled ones."""
     build_hash(st, b)
-    if t > 0:
-        for i in range(st.dims[D_ROBOTS]):
-            st.vel[b, i] = (st.pos[b, i] - st.prev[b, i]) / st.consts[C_DT]
-    if t >= 0:
-        # measure
-        measure(st, b, t)
+    physics.resolve_collisions(st, b)
+    build_hash(st, b)
+
+
+@ti.func
+def measure(st: ti.template(), method: ti.template(), b: ti.i32, t: ti.i32):
+    metrics.measure(st, b, t)
+
+
+# Every phase, in the one order all lists follow.
+PHASES = {f.__name__: f for f in (scatter, stand, sense, deposit, fields, guidance, react, drive, collide, measure)}
+PLACEMENT = ("scatter", "collide")  # tick -1
+START = ("stand", "sense", "deposit", "fields", "measure")  # tick 0
+TICK = ("sense", "deposit", "fields", "guidance", "react", "drive", "collide", "measure")  # ticks 1, 2, ...
+KINDS = (PLACEMENT, START, TICK)
+for _kind in KINDS:
+    assert [p for p in PHASES if p in _kind] == list(_kind), f"{_kind} is out of phase order"
+# Per phase, the kinds of tick it runs in, as bits: one inlined copy of each phase serves all three kinds.
+_RUNS_IN = tuple(sum(1 << k for k, kind in enumerate(KINDS) if name in kind) for name in PHASES)
+_FUNCS = tuple(PHASES.values())
+
+
+@ti.func
+def tick(st: ti.template(), method: ti.template(), b: ti.i32, t: ti.i32):
+    kind = ti.min(t, 1) + 1  # the index in KINDS of tick t >= -1
+    for k in ti.static(range(len(PHASES))):
+        if (ti.static(_RUNS_IN[k]) >> kind) & 1 == 1:
+            ti.static(_FUNCS[k])(st, method, b, t)
 
 
 @ti.kernel
@@ -115,8 +149,8 @@ def rebase_fields(st: ti.template()):
     """Bring both fields' bases to the present, so the decays can change without changing any value."""
     for b in range(st.envs):
         t = st.tick[b]
-        rebase(st.phi_v, st.phi_base, st.pow_e, b, t, st.params[b, P_GE], st.dims[D_W] * st.dims[D_H])
-        rebase(st.rho_v, st.rho_base, st.pow_r, b, t, st.params[b, P_GR], st.dims[D_DW] * st.dims[D_DH])
+        rebase(st.phi_v, st.phi_base, st.pow_e, b, t, st.params[b, P.gamma_e], st.dims[D_W] * st.dims[D_H])
+        rebase(st.rho_v, st.rho_base, st.pow_r, b, t, st.params[b, P.gamma_rho], st.dims[D_DW] * st.dims[D_DH])
 
 
 @ti.kernel

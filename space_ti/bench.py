@@ -62,43 +62,30 @@ def _timed_steps(sim, seconds: float, first: int = 8) -> tuple[int, float, float
 
 
 def _stages(sim, ticks: int) -> dict:
-    """Time per tick of each stage, from one kernel per stage run in tick order, minus an empty launch."""
+    """Time per tick of each phase, from one kernel per phase run in tick order, minus an empty launch."""
     import taichi as ti
 
     from space_ti import bench_phases as P
 
     st, m = sim.state, sim.method
-    period = sim.config.field_period_ticks
     total = {k: 0.0 for k in P.STAGES}
 
     clock = time.process_time  # one thread: CPU time is time on one core, steadier on a shared machine
 
-    def run(name, kernel, *args):
-        ti.sync()
-        t = clock()
-        kernel(*args)
-        ti.sync()
-        total[name] += clock() - t
+    def one_tick():
+        for name in P.STAGES:
+            ti.sync()
+            t = clock()
+            P.KERNELS[name](st, m)
+            ti.sync()
+            total[name] += clock() - t
 
-    def one_tick(every_stage: bool):
-        t = int(st.tick.to_numpy()[0]) + 1
-        run("sensing", P.sensing, st)
-        run("deposit", P.deposit, st)
-        if every_stage or t % period == 0:
-            run("bfs", P.bfs, st)
-            run("fields", P.fields, st, m)
-        run("control", P.control, st, m)
-        run("neighbours", P.neighbours, st)
-        run("collisions", P.collisions, st)
-        run("neighbours", P.neighbours, st)
-        run("metrics", P.metrics, st)
-
-    one_tick(True)  # compiles every stage kernel
+    one_tick()  # compiles every stage kernel
     P.empty(st)
     for k in total:
         total[k] = 0.0
     for _ in range(ticks):
-        one_tick(False)
+        one_tick()
     # The launch overhead, as the median of many empty launches (the machine may be shared).
     empties = []
     for _ in range(200):
@@ -107,12 +94,8 @@ def _stages(sim, ticks: int) -> dict:
         P.empty(st)
         ti.sync()
         empties.append(clock() - t0)
-    launch = sorted(empties)[len(empties) // 2] * ticks
-    per_launch = launch / ticks
-    launches = {k: 1.0 for k in P.STAGES}
-    launches["neighbours"] = 2.0
-    launches["bfs"] = launches["fields"] = 1.0 / period
-    out = {k: max(0.0, total[k] / ticks - launches[k] * per_launch) * 1e3 for k in P.STAGES}
+    per_launch = sorted(empties)[len(empties) // 2]
+    out = {k: max(0.0, total[k] / ticks - per_launch) * 1e3 for k in P.STAGES}
     out["launch_ms"] = per_launch * 1e3
     return out
 

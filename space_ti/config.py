@@ -21,23 +21,27 @@ else:  # pragma: no cover
     import tomli as tomllib
 
 
-def _p(default, unit: str, lo=None, hi=None, *, lo_open=False, hot=False, whole=False, doc: str = ""):
-    return field(default=default, metadata=dict(unit=unit, lo=lo, hi=hi, lo_open=lo_open, hot=hot, whole=whole,
-                                                doc=doc))
+def _p(default, unit: str, lo=None, hi=None, *, lo_open=False, hot=False, kernel=False, whole=False,
+       doc: str = ""):
+    """A parameter. `hot`: may change while running, so the kernels read it from the per-environment
+    `params` field; `kernel`: fixed for a run and read by the kernels from `consts`. Either gives it a
+    column there by name (`kernels.state.P` and `C`), so declaring it here is all a kernel needs."""
+    return field(default=default, metadata=dict(unit=unit, lo=lo, hi=hi, lo_open=lo_open, hot=hot, kernel=kernel,
+                                                whole=whole, doc=doc))
 
 
 @dataclass(frozen=True)
 class SimConfig:
     # Robot: the ARGoS foot-bot.
-    robot_radius: float = _p(0.085, "m", 0.01, 1.0, doc="foot-bot body radius")
-    wheel_base: float = _p(0.14, "m", 0.01, 2.0, doc="foot-bot inter-wheel distance")
+    robot_radius: float = _p(0.085, "m", 0.01, 1.0, kernel=True, doc="foot-bot body radius")
+    wheel_base: float = _p(0.14, "m", 0.01, 2.0, kernel=True, doc="foot-bot inter-wheel distance")
     wheel_speed: float = _p(0.2, "m/s", 0.0, 2.0, lo_open=True, hot=True,
                             doc="v, the wheel-speed bound of Layer 2; a cruise below the foot-bot's 0.3 m/s top speed")
-    tick: float = _p(0.1, "s", 0.001, 1.0, doc="control period; ARGoS runs 10 ticks per second")
+    tick: float = _p(0.1, "s", 0.001, 1.0, kernel=True, doc="control period; ARGoS runs 10 ticks per second")
     # Sensing.
     sensing_radius: float = _p(2.0, "m", 0.1, 20.0, doc="r_s, line-of-sight occupancy sensing radius")
     rab_range: float = _p(0.8, "m", 0.05, 10.0, doc="range-and-bearing range; d_n may not exceed it")
-    proximity_range: float = _p(0.25, "m", 0.0, 2.0, lo_open=True, doc="reach of the 24 proximity rays beyond the body")
+    proximity_range: float = _p(0.25, "m", 0.0, 2.0, lo_open=True, kernel=True, doc="reach of the 24 proximity rays beyond the body")
     # Layer 2: reactive safety, identical for every method.
     d_n: float = _p(0.5, "m", 0.0, 10.0, lo_open=True, hot=True, doc="personal-space radius of a(d) = max(0, 1 - d/d_n)")
     w_n: float = _p(4.0, "1", 0.0, 100.0, hot=True, doc="neighbour-repulsion weight, the single shared safety parameter")
@@ -48,7 +52,7 @@ class SimConfig:
     w_rho: float = _p(0.6, "1", 0.0, 100.0, hot=True, doc="density weight (SPACE and MMPF)")
     gamma_e: float = _p(0.99, "1/tick", 0.0, 1.0, lo_open=True, hot=True, doc="explore-pheromone decay per tick")
     gamma_rho: float = _p(0.7, "1/tick", 0.0, 1.0, lo_open=True, hot=True, doc="density decay per tick, much faster than gamma_e")
-    density_cell: float = _p(0.5, "m", 0.02, 5.0, doc="cell of the density grid: the scale at which crowding is counted")
+    density_cell: float = _p(0.5, "m", 0.02, 5.0, kernel=True, doc="cell of the density grid: the scale at which crowding is counted")
     field_period: float = _p(1.0, "s", 0.0, 100.0, lo_open=True, doc="T_f, the period of the frontier-distance BFS")
     # Baseline parameters (used only by their method).
     w_t: float = _p(1.0, "1", 0.0, 100.0, hot=True, doc="lane: handed tangential (right-sidestep) weight")
@@ -57,13 +61,13 @@ class SimConfig:
     alloc_clusters: float = _p(8, "1", 1, 16, whole=True,
                                doc="alloc: frontier clusters kept per update (the largest; smaller ones merge into the nearest)")
     # World discretisation and metrics.
-    cell_size: float = _p(0.1, "m", 0.02, 1.0, doc="occupancy-grid cell edge")
+    cell_size: float = _p(0.1, "m", 0.02, 1.0, kernel=True, doc="occupancy-grid cell edge")
     door_width: float = _p(0.9, "m", 0.2, 5.0, doc="width of doors carved to join isolated free components")
-    contact_clearance: float = _p(0.05, "m", 0.0, 1.0, doc="a pair is in contact when centres are closer than 2r + this")
+    contact_clearance: float = _p(0.05, "m", 0.0, 1.0, kernel=True, doc="a pair is in contact when centres are closer than 2r + this")
     startup_window: float = _p(5.0, "s", 0.0, 1e6, doc="contacts in this first stretch are placement artefacts, not counted")
     coverage_target: float = _p(0.95, "1", 0.0, 1.0, lo_open=True, doc="the coverage that ends a run")
     max_time: float = _p(1500.0, "s", 0.0, 1e7, lo_open=True, doc="a run that has not covered by then is censored")
-    overlap_tolerance: float = _p(0.002, "m", 0.0, 0.1, lo_open=True, doc="largest robot overlap the collision solver leaves")
+    overlap_tolerance: float = _p(0.002, "m", 0.0, 0.1, lo_open=True, kernel=True, doc="largest robot overlap the collision solver leaves")
 
     def __post_init__(self):
         for f in fields(self):
@@ -130,6 +134,10 @@ def names() -> list[str]:
 
 def hot_names() -> list[str]:
     return [f.name for f in fields(SimConfig) if f.metadata["hot"]]
+
+
+def kernel_constant_names() -> list[str]:
+    return [f.name for f in fields(SimConfig) if f.metadata["kernel"]]
 
 
 def describe() -> list[tuple[str, float, str, str]]:

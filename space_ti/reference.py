@@ -12,7 +12,7 @@ Collisions are the one sequential phase: Gauss-Seidel in the kernel's visiting o
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -46,7 +46,7 @@ class RefState:
     bucket: float
     bucket_cols: int
     field_period: int
-    params: dict         # v, d_n, w_n, w_o, w_f, w_e, w_rho, gamma_e, gamma_rho, w_t (effective weights)
+    params: dict         # the hot parameters by name (kernels.state.P), with the method's effective weights
     known: np.ndarray    # (H*W,) int8
     phi: np.ndarray      # (H*W,) float32, explore pheromone at the current tick
     rho: np.ndarray      # (Hd*Wd,) float32, density at the current tick, on the coarser density grid
@@ -58,6 +58,9 @@ class RefState:
     vel: np.ndarray      # (N, 2) float32
     guide: np.ndarray    # (N, 2) float32
     cmd: np.ndarray      # (N, 2) float32 (linear speed, angular rate)
+    prev: np.ndarray     # (N, 2) float32, positions before this tick's drive
+    visible: list = field(default_factory=list)   # per robot, its visible free cells at its last sensing
+    measured: dict = field(default_factory=dict)  # the last `measure`
 
     @property
     def robots(self) -> int:
@@ -74,28 +77,27 @@ def from_simulation(sim, env: int = 0) -> RefState:
     p = st.params.to_numpy()[env]
     (H, W), (Hd, Wd) = st.map_shape, st.density_shape
     cells, dcells, n = H * W, Hd * Wd, st.robot_count  # the state's fields are sized to capacity classes
-    names = dict(v=S.P_V, d_n=S.P_DN, w_n=S.P_WN, w_o=S.P_WO, w_f=S.P_WF, w_e=S.P_WE, w_rho=S.P_WRHO,
-                 gamma_e=S.P_GE, gamma_rho=S.P_GR, w_t=S.P_WT)
+    consts, params = S.C.unpack(c), S.P.unpack(p)
     return RefState(
         occ=st.occ.to_numpy()[:cells], cspace=st.cspace.to_numpy()[:cells], reach=st.reach.to_numpy()[:cells],
         height=H, width=W, disk=st.disk.to_numpy(),
         density_free=st.density_free.to_numpy()[:dcells], density_height=Hd,
-        density_width=Wd, density_cell=float(c[S.C_DENSITY_CELL]),
-        cell=float(c[S.C_CELL]), radius=float(c[S.C_RADIUS]), dt=float(c[S.C_DT]),
-        wheel_base=float(c[S.C_WHEEL_BASE]), prox=float(c[S.C_PROX]), clearance=float(c[S.C_CONTACT]),
-        tol=float(c[S.C_TOL]), bucket=float(c[S.C_BUCKET]), bucket_cols=int(st.dims.to_numpy()[S.D_BUCKET_COLS]),
-        field_period=int(c[S.C_FIELD_PERIOD]),
-        params={k: float(p[col]) for k, col in names.items()},
+        density_width=Wd, density_cell=consts["density_cell"],
+        cell=consts["cell_size"], radius=consts["robot_radius"], dt=consts["tick"],
+        wheel_base=consts["wheel_base"], prox=consts["proximity_range"], clearance=consts["contact_clearance"],
+        tol=consts["overlap_tolerance"], bucket=consts["bucket"], bucket_cols=int(st.dims.to_numpy()[S.D_BUCKET_COLS]),
+        field_period=int(consts["field_period_ticks"]), params=params,
         known=st.known.to_numpy()[env, :cells].copy(),
         phi=field_now(st.phi_v.to_numpy()[env, :cells], st.phi_base.to_numpy()[env], st.pow_e.to_numpy()[env],
-                      p[S.P_GE], sim.tick_of(env)),
+                      p[S.P.gamma_e], sim.tick_of(env)),
         rho=field_now(st.rho_v.to_numpy()[env, :dcells], st.rho_base.to_numpy()[env], st.pow_r.to_numpy()[env],
-                      p[S.P_GR], sim.tick_of(env)),
+                      p[S.P.gamma_rho], sim.tick_of(env)),
         dist=st.dist.to_numpy()[env, :cells].copy(), covered=int(st.covered.to_numpy()[env]),
         tick=sim.tick_of(env),
         pos=st.pos.to_numpy()[env, :n].copy(), theta=st.theta.to_numpy()[env, :n].copy(),
         vel=st.vel.to_numpy()[env, :n].copy(), guide=st.guide.to_numpy()[env, :n].copy(),
-        cmd=st.cmd.to_numpy()[env, :n].copy())
+        cmd=st.cmd.to_numpy()[env, :n].copy(), prev=st.prev.to_numpy()[env, :n].copy(),
+        visible=sim.visible_cells(env))
 
 
 # ---------------------------------------------------------------------------------------------- sensing
@@ -283,7 +285,7 @@ def reactive(s: RefState) -> np.ndarray:
         side = (np.where(ahead, a, 0)[..., None] * np.stack([br[..., 1], -br[..., 0]], axis=-1)).sum(axis=1)
     u = u + f32(p["w_n"]) * push + f32(p["w_t"]) * side + f32(p["w_o"]) * proximity(s)
     e = np.where(np.linalg.norm(u, axis=-1) > 1e-12, np.arctan2(u[:, 1], u[:, 0]), 0)
-    v = f32(p["v"])
+    v = f32(p["wheel_speed"])
     forward = v * np.maximum(0, np.cos(e))
     turn = v * np.tanh(2 * e)
     left, right = np.clip(forward - turn, -v, v), np.clip(forward + turn, -v, v)
@@ -384,7 +386,9 @@ def resolve_collisions(s: RefState) -> None:
 
 # ---------------------------------------------------------------------------------------------- metrics
 def measure(s: RefState) -> dict:
-    """This tick's contacts (pairs closer than 2r + clearance), robots near a wall, path and coverage."""
+    """This tick's velocities (displacement since `drive`), contacts (pairs closer than 2r + clearance),
+    robots near a wall, path and coverage."""
+    s.vel = ((s.pos - s.prev) / f32(s.dt)).astype(f32)
     contact = 2 * s.radius + s.clearance
     d = np.linalg.norm(s.pos[None, :, :] - s.pos[:, None, :], axis=-1)
     pairs = int(np.triu(d < contact, k=1).sum())
@@ -407,17 +411,46 @@ def measure(s: RefState) -> dict:
 
 
 # ---------------------------------------------------------------------------------------------- the tick
-def tick(s: RefState) -> dict:
-    """One tick in the kernel's phase order; returns its measurements."""
-    s.tick += 1
-    visible = sense(s)
-    deposit_and_evaporate(s, visible)
+def _sense(s: RefState) -> None:
+    s.visible = sense(s)
+
+
+def _deposit(s: RefState) -> None:
+    deposit_and_evaporate(s, s.visible)
+
+
+def _fields(s: RefState) -> None:
     if s.tick % s.field_period == 0:
         s.dist = frontier_distance(s.known, s.cspace, s.width)
+
+
+def _guidance(s: RefState) -> None:
     s.guide = guidance(s)
+
+
+def _react(s: RefState) -> None:
     s.cmd = reactive(s)
-    prev = s.pos.copy()
+
+
+def _drive(s: RefState) -> None:
+    s.prev = s.pos.copy()
     drive(s)
-    resolve_collisions(s)
-    s.vel = ((s.pos - prev) / f32(s.dt)).astype(f32)
-    return measure(s)
+
+
+def _measure(s: RefState) -> None:
+    s.measured = measure(s)
+
+
+# The phases of `kernels.step.TICK` by name, each run on the state of tick `s.tick`.
+PHASES = {"sense": _sense, "deposit": _deposit, "fields": _fields, "guidance": _guidance, "react": _react,
+          "drive": _drive, "collide": resolve_collisions, "measure": _measure}
+
+
+def tick(s: RefState) -> dict:
+    """One tick in the kernel's phase order; returns its measurements."""
+    from space_ti.kernels.step import TICK
+
+    s.tick += 1
+    for name in TICK:
+        PHASES[name](s)
+    return s.measured

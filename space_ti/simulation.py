@@ -179,19 +179,10 @@ class Simulation:
         self.state.load_scene(plan.occ, self.layout.cspace, self.layout.reach, self.density_free, disk, bucket_cols, N)
         self._finalizer = weakref.finalize(self, _pool.give, key, (self.state, self.method))
 
-        consts = np.zeros(S.NUM_CONSTS, np.float32)
-        consts[S.C_RADIUS] = cfg.robot_radius
-        consts[S.C_CELL] = plan.cell
-        consts[S.C_DT] = cfg.tick
-        consts[S.C_WHEEL_BASE] = cfg.wheel_base
-        consts[S.C_PROX] = cfg.proximity_range
-        consts[S.C_CONTACT] = cfg.contact_clearance
-        consts[S.C_TOL] = cfg.overlap_tolerance
-        consts[S.C_BUCKET] = bucket
-        consts[S.C_FIELD_PERIOD] = cfg.field_period_ticks
-        consts[S.C_TARGET_CELLS] = self.target_cells = int(math.ceil(cfg.coverage_target * self.layout.reach_cells))
-        consts[S.C_STOP_AT_TARGET] = 1.0 if stop_at_target else 0.0
-        consts[S.C_DENSITY_CELL] = cfg.density_cell
+        self.target_cells = int(math.ceil(cfg.coverage_target * self.layout.reach_cells))
+        consts = S.C.pack({**cfg.to_dict(), "cell_size": plan.cell, "bucket": bucket,
+                           "field_period_ticks": cfg.field_period_ticks, "target_cells": self.target_cells,
+                           "stop_at_target": 1.0 if stop_at_target else 0.0})
         self.state.consts.from_numpy(consts)
         self._reset()
 
@@ -218,16 +209,7 @@ class Simulation:
         from space_ti.kernels import state as S
 
         cfg = self.config
-        row = np.zeros(S.NUM_PARAMS, np.float32)
-        row[S.P_V] = cfg.wheel_speed
-        row[S.P_DN] = cfg.d_n
-        row[S.P_WN] = cfg.w_n
-        row[S.P_WO] = cfg.w_o
-        row[S.P_GE] = cfg.gamma_e
-        row[S.P_GR] = cfg.gamma_rho
-        row[S.P_PERSIST] = cfg.walk_persistence
-        for col, value in self.method.weights(cfg).items():
-            row[col] = value
+        row = S.P.pack({**cfg.to_dict(), **self.method.weights(cfg)})
         self.state.params.from_numpy(np.tile(row, (self.state.envs, 1)))
         k = np.arange(S.POW_TABLE, dtype=np.float64)
         self.state.pow_e.from_numpy(np.tile(np.power(cfg.gamma_e, k).astype(np.float32), (self.state.envs, 1)))

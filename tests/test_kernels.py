@@ -12,6 +12,7 @@ import pytest
 import taichi as ti
 
 from space_ti import runtime
+from space_ti.config import SimConfig
 from space_ti.kernels import state as S
 
 runtime.init()
@@ -24,7 +25,8 @@ from space_ti.kernels.physics import resolve_collisions  # noqa: E402
 from space_ti.kernels.sensing import refresh_visibility  # noqa: E402
 
 H, W, N = 40, 48, 48
-CELL, RADIUS = 0.1, 0.085
+CONFIG = SimConfig()
+CELL, RADIUS = CONFIG.cell_size, CONFIG.robot_radius
 
 
 def walled(occ):
@@ -38,10 +40,8 @@ def make_state(occ, robots=N, disk_radius=12.0, bucket=0.25):
     free = np.ones((2, 2), np.uint8)
     st = S.SwarmState(1, robots, occ.size, free.size, disk, 8)
     st.load_scene(occ, 1 - occ, 1 - occ, free, disk, cols, robots)
-    consts = np.zeros(S.NUM_CONSTS, np.float32)
-    consts[S.C_RADIUS], consts[S.C_CELL], consts[S.C_DT], consts[S.C_WHEEL_BASE] = RADIUS, CELL, 0.1, 0.14
-    consts[S.C_TOL], consts[S.C_BUCKET], consts[S.C_DENSITY_CELL] = 0.002, bucket, 0.5
-    st.consts.from_numpy(consts)
+    st.consts.from_numpy(S.C.pack({**CONFIG.to_dict(), "bucket": bucket, "field_period_ticks": CONFIG.field_period_ticks,
+                                   "target_cells": 0, "stop_at_target": 0.0}))
     return st
 
 
@@ -344,7 +344,7 @@ def test_no_overlaps_after_dense_placement_and_a_tick_of_driving(room, rng):
         a = rng.random(60) * 2 * np.pi
         pos = np.array(pos) + 0.02 * np.stack([np.cos(a), np.sin(a)], -1)
         pair, wall = overlaps_left(st, occ, pos)
-        assert pair <= 0.002 + 1e-5 and wall <= 0.002 + 1e-5
+        assert pair <= CONFIG.overlap_tolerance + 1e-5 and wall <= CONFIG.overlap_tolerance + 1e-5
 
 
 def test_no_overlaps_in_a_jammed_pack(room):
@@ -354,7 +354,7 @@ def test_no_overlaps_in_a_jammed_pack(room):
     for seed in range(8):
         pos = 0.4 + lattice * 2 * RADIUS * 0.8 + np.random.default_rng(seed).normal(0, 0.01, (60, 2))
         pair, wall = overlaps_left(st, occ, pos)
-        assert pair <= 0.002 + 1e-5 and wall <= 0.002 + 1e-5, f"seed {seed}: {pair:.4f} m left"
+        assert pair <= CONFIG.overlap_tolerance + 1e-5 and wall <= CONFIG.overlap_tolerance + 1e-5, f"seed {seed}: {pair:.4f} m left"
 
 
 # ---------------------------------------------------------------------------------------------- drive

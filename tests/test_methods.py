@@ -11,7 +11,6 @@ import taichi as ti
 
 from space_ti.config import SimConfig
 from space_ti.errors import SpaceError
-from space_ti.kernels.state import P_WE, P_WF, P_WRHO, P_WT
 from space_ti.maps import FloorPlan, procedural_map
 from space_ti.methods import REGISTRY
 from space_ti.methods.lane import Lane
@@ -95,8 +94,8 @@ def test_random_ignores_the_frontier_field():
 def test_lane_is_frontier_plus_the_tangential_term():
     cfg = SimConfig(w_f=0.7, w_t=0.3)
     lane = REGISTRY["lane"](None).weights(cfg)
-    assert lane == {P_WF: 0.7, P_WE: 0.0, P_WRHO: 0.0, P_WT: 0.3}
-    assert REGISTRY["frontier"](None).weights(cfg)[P_WT] == 0.0
+    assert lane == {"w_f": 0.7, "w_e": 0.0, "w_rho": 0.0, "w_t": 0.3}
+    assert REGISTRY["frontier"](None).weights(cfg)["w_t"] == 0.0
     # With the tangential term off, lane is the frontier planner, bit for bit.
     assert run_metrics("lane", COVER.replace(w_t=0.0)) == run_metrics("frontier")
 

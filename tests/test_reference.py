@@ -31,60 +31,80 @@ def make_sim(method="space", robots=40, seed=3, warm=25):
     return sim
 
 
-def test_every_phase_matches_the_reference(phases):
-    sim = make_sim()
+def fields_at(sim, t):
+    """A reference copy of the simulation with its fields read at tick t."""
     st = sim.state
-    n = st.robot_count
-    for _ in range(3):  # a few ticks, each phase checked on the kernel's own input
+    now = st.tick.to_numpy()
+    st.tick.from_numpy(np.full_like(now, t))
+    ref = R.from_simulation(sim)
+    st.tick.from_numpy(now)
+    return ref
+
+
+def check_sense(sim, ref, t):
+    np.testing.assert_array_equal(sim.known_map().reshape(-1), ref.known)
+    assert int(sim.state.covered.to_numpy()[0]) == ref.covered
+    for got, cells in zip(sim.visible_cells(), ref.visible, strict=True):
+        np.testing.assert_array_equal(got, np.sort(cells))
+
+
+def check_deposit(sim, ref, t):
+    now = fields_at(sim, t)  # the kernel's fields as read at tick t
+    np.testing.assert_allclose(now.phi, ref.phi, rtol=1e-5)
+    np.testing.assert_allclose(now.rho, ref.rho, rtol=1e-5)
+
+
+def check_fields(sim, ref, t):
+    np.testing.assert_array_equal(sim.state.dist.to_numpy()[0, : ref.known.size], ref.dist)
+
+
+def check_guidance(sim, ref, t):
+    np.testing.assert_allclose(sim.state.guide.to_numpy()[0, : ref.robots], ref.guide, rtol=1e-5, atol=1e-6)
+
+
+def check_react(sim, ref, t):
+    np.testing.assert_allclose(sim.state.cmd.to_numpy()[0, : ref.robots], ref.cmd, rtol=1e-4, atol=1e-5)
+
+
+def check_drive(sim, ref, t):
+    np.testing.assert_allclose(sim.positions(), ref.pos, atol=1e-5)
+    np.testing.assert_allclose(sim.headings(), ref.theta, atol=1e-5)
+
+
+def check_collide(sim, ref, t):
+    np.testing.assert_allclose(sim.positions(), ref.pos, atol=1e-5)
+
+
+def check_measure(sim, ref, t):
+    st, m = sim.state, ref.measured
+    assert sim.tick_of() == t
+    assert st.contact_curve.to_numpy()[0, t] == m["contacts"]
+    assert st.wall_curve.to_numpy()[0, t] == m["wall_contacts"]
+    assert st.cover_curve.to_numpy()[0, t] == m["covered"]
+    assert st.path_curve.to_numpy()[0, t] == pytest.approx(m["path"], rel=1e-5)
+
+
+CHECKS = {"sense": check_sense, "deposit": check_deposit, "fields": check_fields, "guidance": check_guidance,
+          "react": check_react, "drive": check_drive, "collide": check_collide, "measure": check_measure}
+
+
+def test_every_phase_matches_the_reference(phases):
+    """Each phase of the tick table, kernel against reference, on a copy of the kernel's state taken just
+    before it; the three ticks include one that rebuilds D_f."""
+    sim = make_sim(warm=8)
+    period = sim.config.field_period_ticks
+    assert any((sim.tick_of() + k) % period == 0 for k in (1, 2, 3))
+    for _ in range(3):
         t = sim.tick_of() + 1
-
-        ref = R.from_simulation(sim)
-        phases.sensing(st)
-        visible = R.sense(ref)
-        np.testing.assert_array_equal(sim.known_map().reshape(-1), ref.known)
-        assert int(st.covered.to_numpy()[0]) == ref.covered
-        for got, cells in zip(sim.visible_cells(), visible, strict=True):
-            np.testing.assert_array_equal(got, np.sort(cells))
-
-        phases.deposit(st)
-        R.deposit_and_evaporate(ref, visible)
-        st.tick.from_numpy(np.array([t], np.int32))  # the fields as read at tick t
-        np.testing.assert_allclose(sim.explore_field().reshape(-1), ref.phi, rtol=1e-5)
-        np.testing.assert_allclose(sim.density_field().reshape(-1), ref.rho, rtol=1e-5)
-        st.tick.from_numpy(np.array([t - 1], np.int32))
-
-        phases.bfs(st)
-        np.testing.assert_array_equal(st.dist.to_numpy()[0, : ref.known.size], R.frontier_distance(ref.known, ref.cspace, ref.width))
-
-        st.tick.from_numpy(np.array([t], np.int32))  # the copy reads fields at tick t
-        ref = R.from_simulation(sim)
-        st.tick.from_numpy(np.array([t - 1], np.int32))
-        phases.control(st, sim.method)
-        ref.guide = R.guidance(ref)
-        np.testing.assert_allclose(st.guide.to_numpy()[0, :n], ref.guide, rtol=1e-5, atol=1e-6)
-        ref.guide = st.guide.to_numpy()[0, :n]
-        ref.cmd = R.reactive(ref)
-        np.testing.assert_allclose(st.cmd.to_numpy()[0, :n], ref.cmd, rtol=1e-4, atol=1e-5)
-        ref.cmd = st.cmd.to_numpy()[0, :n]
-        R.drive(ref)
-        np.testing.assert_allclose(st.pos.to_numpy()[0, :n], ref.pos, atol=1e-5)
-        np.testing.assert_allclose(st.theta.to_numpy()[0, :n], ref.theta, atol=1e-5)
-
-        ref = R.from_simulation(sim)
-        phases.neighbours(st)
-        phases.collisions(st)
-        R.resolve_collisions(ref)
-        np.testing.assert_allclose(st.pos.to_numpy()[0, :n], ref.pos, atol=1e-5)
-
-        phases.neighbours(st)
-        phases.metrics(st)
-        ref = R.from_simulation(sim)
-        m = R.measure(ref)
-        assert st.contact_curve.to_numpy()[0, t] == m["contacts"]
-        assert st.wall_curve.to_numpy()[0, t] == m["wall_contacts"]
-        assert st.cover_curve.to_numpy()[0, t] == m["covered"]
-        assert st.path_curve.to_numpy()[0, t] == pytest.approx(m["path"], rel=1e-5)
-        assert sim.tick_of() == t
+        deposited = False
+        for name in phases.STAGES:
+            # The fields stand at tick t - 1 until this tick's deposit, at tick t after it.
+            ref = fields_at(sim, t if deposited else t - 1)
+            ref.tick = t
+            phases.KERNELS[name](sim.state, sim.method)
+            R.PHASES[name](ref)
+            CHECKS[name](sim, ref, t)
+            deposited = deposited or name == "deposit"
 
 
 def test_collisions_in_a_crowd_match_the_reference(phases):
@@ -95,11 +115,10 @@ def test_collisions_in_a_crowd_match_the_reference(phases):
     pos = sim.positions().astype(np.float64)
     centre = pos.mean(axis=0)
     sim.set_poses((centre + 0.7 * (pos - centre)).astype(np.float32), sim.headings())
-    phases.neighbours(st)
     ref = R.from_simulation(sim)
     d = np.linalg.norm(ref.pos[None].astype(np.float64) - ref.pos[:, None], axis=-1)
     assert np.triu(d < 2 * ref.radius, k=1).sum() > 50
-    phases.collisions(st)
+    phases.KERNELS["collide"](st, sim.method)
     R.resolve_collisions(ref)
     np.testing.assert_allclose(sim.positions(), ref.pos, atol=1e-5)
 
@@ -109,27 +128,31 @@ def test_stage_kernels_in_order_are_the_fused_tick(phases):
     fused.step(3)
     st = staged.state
     for _ in range(3):
-        t = staged.tick_of() + 1
-        phases.sensing(st)
-        phases.deposit(st)
-        if t % staged.config.field_period_ticks == 0:
-            phases.bfs(st)
-            phases.fields(st, staged.method)
-        phases.control(st, staged.method)
-        phases.neighbours(st)
-        phases.collisions(st)
-        phases.neighbours(st)
-        phases.metrics(st)
+        for name in phases.STAGES:
+            phases.KERNELS[name](st, staged.method)
     for name in ("pos", "theta", "vel", "known", "phi_v", "rho_v", "dist", "contact_curve", "path_curve"):
         np.testing.assert_array_equal(getattr(st, name).to_numpy(), getattr(fused.state, name).to_numpy(), err_msg=name)
 
 
-def test_reference_tick_runs_and_covers():
-    ref = R.from_simulation(make_sim(warm=0))
+def test_reference_ticks_are_the_fused_tick_and_keep_its_invariants():
+    """A whole reference tick from the kernel's state is the fused tick to float32 rounding. Over a dozen
+    more ticks (where the two drift apart in summation order) coverage grows and counts exactly the known
+    reachable cells, and the solver leaves no overlap beyond the configured tolerance."""
+    sim = make_sim(warm=0)
+    ref = R.from_simulation(sim)
+    sim.step(1)
+    m = R.tick(ref)
+    st, t = sim.state, sim.tick_of()
+    np.testing.assert_allclose(sim.positions(), ref.pos, atol=1e-5)
+    assert (st.contact_curve.to_numpy()[0, t], st.cover_curve.to_numpy()[0, t]) == (m["contacts"], m["covered"])
     first = ref.covered
+    tol = sim.config.overlap_tolerance
     for _ in range(12):
+        before = ref.covered
         m = R.tick(ref)
+        assert m["covered"] >= before
+        assert m["covered"] == int(((ref.known != R.UNKNOWN) & (ref.reach == 1)).sum())
+        d = np.linalg.norm(ref.pos[None] - ref.pos[:, None], axis=-1) + np.eye(ref.robots)
+        assert d.min() >= 2 * ref.radius - tol - 1e-6
     assert m["covered"] > first
     assert np.isfinite(ref.pos).all()
-    d = np.linalg.norm(ref.pos[None] - ref.pos[:, None], axis=-1) + np.eye(ref.robots)
-    assert d.min() > 2 * ref.radius - 0.01

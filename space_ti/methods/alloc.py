@@ -23,7 +23,7 @@ from space_ti.errors import SpaceError
 from space_ti.kernels.control import field_guidance, unit
 from space_ti.kernels.frontier import traversable
 from space_ti.kernels.sensing import cell_of
-from space_ti.kernels.state import D_H, D_ROBOTS, D_W, FAR, P_WF
+from space_ti.kernels.state import D_H, D_ROBOTS, D_W, FAR, P
 from space_ti.methods.base import Method
 
 # Distance fields allocated per environment: as many as `alloc_clusters` may ask for, which then picks how
@@ -40,7 +40,7 @@ class Alloc(Method):
     name = "alloc"
     description = "MinPos allocation: descend the distance field of the frontier cluster where the robot ranks best"
     parameters = ("w_f", "alloc_clusters")
-    uses = (P_WF,)
+    uses = ("w_f",)
 
     def __init__(self, state):
         from space_ti.simulation import field_bytes, memory_limit
@@ -256,7 +256,7 @@ class Alloc(Method):
         if k >= 0:
             grad, d0 = self.cluster_gradient(st, b, k, cell_of(st, st.pos[b, i]))
             if d0 < FAR:
-                g = st.params[b, P_WF] * unit(-grad)
+                g = st.params[b, P.w_f] * unit(-grad)
                 follow = 1
         if follow == 0:
             g = field_guidance(st, b, i, t)

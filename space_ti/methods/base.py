@@ -11,7 +11,6 @@ import taichi as ti
 
 from space_ti.config import SimConfig
 from space_ti.kernels.control import field_guidance
-from space_ti.kernels.state import P_WE, P_WF, P_WRHO, P_WT
 
 
 @ti.data_oriented
@@ -19,14 +18,14 @@ class Method:
     name = ""
     description = ""
     parameters: tuple[str, ...] = ()  # configuration keys this method reads beyond the shared layer
-    uses = (P_WF, P_WE, P_WRHO)  # field terms it keeps; the others are zeroed
+    uses = ("w_f", "w_e", "w_rho")  # field terms it keeps; the others are zeroed
 
     def __init__(self, state):
         self.state = state
 
     def weights(self, config: SimConfig) -> dict:
-        """Effective weights for the params columns that depend on the method."""
-        w = {P_WF: config.w_f, P_WE: config.w_e, P_WRHO: config.w_rho, P_WT: 0.0}
+        """Effective values of the hot parameters that depend on the method, by name."""
+        w = {"w_f": config.w_f, "w_e": config.w_e, "w_rho": config.w_rho, "w_t": 0.0}
         return {k: (v if k in self.uses else 0.0) for k, v in w.items()}
 
     def destroy(self) -> None:

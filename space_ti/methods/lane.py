@@ -3,7 +3,6 @@ term, so two robots closing head-on both sidestep to their own right and opposin
 right-to-right instead of meeting face to face in a corridor."""
 
 from space_ti.config import SimConfig
-from space_ti.kernels.state import P_WF, P_WT
 from space_ti.methods.base import Method
 
 
@@ -11,7 +10,7 @@ class Lane(Method):
     name = "lane"
     description = "handed lane formation: descend D_f, sidestep right of a closing neighbour ahead (w_t)"
     parameters = ("w_f", "w_t")
-    uses = (P_WF,)
+    uses = ("w_f",)
 
     def weights(self, config: SimConfig) -> dict:
-        return {**super().weights(config), P_WT: config.w_t}
+        return {**super().weights(config), "w_t": config.w_t}

@@ -8,7 +8,7 @@ import math
 import taichi as ti
 
 from space_ti.kernels.rng import STREAM_WALK, uniform
-from space_ti.kernels.state import D_ROBOTS, P_PERSIST
+from space_ti.kernels.state import D_ROBOTS, P
 from space_ti.methods.base import Method
 
 
@@ -45,7 +45,7 @@ class RandomWalk(Method):
 
     @ti.func
     def guidance(self, st: ti.template(), b: ti.i32, i: ti.i32, t: ti.i32) -> ti.math.vec2:
-        turn = wrapped_cauchy(uniform(st.seed[b], i, t, STREAM_WALK), st.params[b, P_PERSIST])
+        turn = wrapped_cauchy(uniform(st.seed[b], i, t, STREAM_WALK), st.params[b, P.walk_persistence])
         h = self.heading[b, i] + turn
         # Keep the angle small so float32 rounding does not grow with the walk's winding number.
         h = ti.atan2(ti.sin(h), ti.cos(h))
