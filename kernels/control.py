@@ -10,8 +10,8 @@ import taichi as ti
 
 from space_ti.kernels.pheromone import field_value
 from space_ti.kernels.sensing import cell_of, density_cell_of, far_from_walls
-from space_ti.kernels.state import C, D_DH, D_DW, D_W, FAR, FREE, P, PROX_RAYS
-from space_ti.kernels.neighbours import query_span, row_run
+from space_ti.kernels.state import C, D_DH, D_DW, D_W, FAR, FREE, NEIGHBOURS4, P, PROX_RAYS
+from space_ti.kernels.neighbours import for_each_neighbour
 
 vec2 = ti.math.vec2
 
@@ -26,24 +26,36 @@ def unit(v) -> vec2:
 
 
 @ti.func
-def distance_gradient(st: ti.template(), b: ti.i32, c: ti.i32) -> vec2:
-    """Gradient of D_f; a robot on a cell outside the BFS domain (the thin rim by a wall) reads its
-    neighbours as if the wavefront had taken one more step onto its cell."""
-    W = st.dims[D_W]
-    e, w, n, s = st.dist[b, c + 1], st.dist[b, c - 1], st.dist[b, c + W], st.dist[b, c - W]
-    d0 = st.dist[b, c]
-    if d0 >= FAR:
-        d0 = ti.min(ti.min(e, w), ti.min(n, s))
-        if d0 < FAR:
-            d0 += 1
+def central_difference(nb) -> vec2:
+    """The gradient from the values at the NEIGHBOURS4 (west, east, south, north)."""
+    return vec2(nb[1] - nb[0], nb[3] - nb[2]) * 0.5
+
+
+@ti.func
+def rim_distance(grid: ti.template(), row: ti.i32, c: ti.i32, W: ti.i32) -> ti.i32:
+    """A wavefront distance grid[row, :] at cell c; a cell outside the wavefront's domain (the thin rim
+    by a wall, where a robot may stand) reads as if the wavefront had taken one more step onto it."""
+    d = grid[row, c]
+    if d >= FAR:
+        d = ti.min(ti.min(grid[row, c + 1], grid[row, c - 1]), ti.min(grid[row, c + W], grid[row, c - W]))
+        if d < FAR:
+            d += 1
+    return d
+
+
+@ti.func
+def distance_gradient(grid: ti.template(), row: ti.i32, c: ti.i32, W: ti.i32):
+    """Gradient of a wavefront distance grid[row, :] at cell c, neighbours it does not reach read flat;
+    and the distance at c (FAR: none, and the gradient is zero)."""
+    d0 = rim_distance(grid, row, c, W)
     g = vec2(0.0, 0.0)
     if d0 < FAR:
-        fe = ti.cast(e if e < FAR else d0, ti.f32)
-        fw = ti.cast(w if w < FAR else d0, ti.f32)
-        fn = ti.cast(n if n < FAR else d0, ti.f32)
-        fs = ti.cast(s if s < FAR else d0, ti.f32)
-        g = vec2(fe - fw, fn - fs) * 0.5
-    return g
+        nb = ti.Vector([0.0, 0.0, 0.0, 0.0])
+        for k in ti.static(range(4)):
+            d = grid[row, c + ti.static(NEIGHBOURS4[k][0]) + ti.static(NEIGHBOURS4[k][1]) * W]
+            nb[k] = ti.cast(d if d < FAR else d0, ti.f32)
+        g = central_difference(nb)
+    return g, d0
 
 
 @ti.func
@@ -54,10 +66,10 @@ def explore_gradient(st: ti.template(), b: ti.i32, c: ti.i32, t: ti.i32) -> vec2
     v0 = field_value(st.phi_v, st.phi_base, st.pow_e, b, c, t, gamma)
     nb = ti.Vector([v0, v0, v0, v0])
     for k in ti.static(range(4)):
-        n = c + ti.static((1, -1, 0, 0)[k]) + ti.static((0, 0, 1, -1)[k]) * W
+        n = c + ti.static(NEIGHBOURS4[k][0]) + ti.static(NEIGHBOURS4[k][1]) * W
         if st.known[b, n] == FREE:
             nb[k] = field_value(st.phi_v, st.phi_base, st.pow_e, b, n, t, gamma)
-    return vec2(nb[0] - nb[1], nb[2] - nb[3]) * 0.5
+    return central_difference(nb)
 
 
 @ti.func
@@ -71,13 +83,13 @@ def density_gradient(st: ti.template(), b: ti.i32, p, t: ti.i32) -> vec2:
     v0 = field_value(st.rho_v, st.rho_base, st.pow_r, b, c, t, gamma)
     nb = ti.Vector([v0, v0, v0, v0])
     for k in ti.static(range(4)):
-        nx = cx + ti.static((1, -1, 0, 0)[k])
-        ny = cy + ti.static((0, 0, 1, -1)[k])
+        nx = cx + ti.static(NEIGHBOURS4[k][0])
+        ny = cy + ti.static(NEIGHBOURS4[k][1])
         if 0 <= nx < Wd and 0 <= ny < Hd:
             n = ny * Wd + nx
             if st.density_free[n] == 1:
                 nb[k] = field_value(st.rho_v, st.rho_base, st.pow_r, b, n, t, gamma)
-    return vec2(nb[0] - nb[1], nb[2] - nb[3]) * 0.5
+    return central_difference(nb)
 
 
 @ti.func
@@ -85,7 +97,8 @@ def field_guidance(st: ti.template(), b: ti.i32, i: ti.i32, t: ti.i32) -> vec2:
     """g_i = w_f unit(-grad D_f) + w_e unit(-grad phi_e) + w_rho unit(-grad rho), world frame (eq. 3).
     The method's choice of terms arrives as effective weights in `params` (zero for an unused term)."""
     c = cell_of(st, st.pos[b, i])
-    g = st.params[b, P.w_f] * unit(-distance_gradient(st, b, c))
+    grad, _ = distance_gradient(st.dist, b, c, st.dims[D_W])
+    g = st.params[b, P.w_f] * unit(-grad)
     if st.params[b, P.w_e] > 0.0:
         g += st.params[b, P.w_e] * unit(-explore_gradient(st, b, c, t))
     if st.params[b, P.w_rho] > 0.0:
@@ -127,6 +140,24 @@ def proximity_vector(st: ti.template(), b: ti.i32, i: ti.i32) -> vec2:
     return r
 
 
+# What `repel` reads (robot i's position, heading cosine and sine, d_n, w_t) and sums (push, side).
+Repulsion = ti.types.struct(p=vec2, ct=ti.f32, sn=ti.f32, dn=ti.f32, wt=ti.f32, push=vec2, side=vec2)
+
+
+@ti.func
+def repel(st: ti.template(), b: ti.i32, i: ti.i32, j: ti.i32, r: ti.template()):
+    """Neighbour j's share of robot i's repulsion a(d)(-b_ij), robot frame, and of the handed sidestep."""
+    rel = st.pos[b, j] - r.p
+    d = rel.norm()
+    if d < r.dn and d > 1e-9:
+        a = 1.0 - d / r.dn
+        bw = rel / d
+        br = vec2(r.ct * bw.x + r.sn * bw.y, -r.sn * bw.x + r.ct * bw.y)
+        r.push -= a * br
+        if r.wt > 0.0 and br.x > 0.0 and (st.vel[b, j] - st.vel[b, i]).dot(bw) < 0.0:
+            r.side += a * vec2(br.y, -br.x)
+
+
 @ti.func
 def reactive_command(st: ti.template(), b: ti.i32, i: ti.i32) -> vec2:
     """Layer 2 (eq. 4): u_i = R(theta)^T g_i + w_n sum a(d)(-b_ij) + w_o r_i, then the paper's forward and
@@ -140,28 +171,10 @@ def reactive_command(st: ti.template(), b: ti.i32, i: ti.i32) -> vec2:
     ct, sn = ti.cos(th), ti.sin(th)
     g = st.guide[b, i]
     u = vec2(ct * g.x + sn * g.y, -sn * g.x + ct * g.y)
-    dn = st.params[b, P.d_n]
-    wt = st.params[b, P.w_t]
-    push = vec2(0.0, 0.0)
-    side = vec2(0.0, 0.0)
-    x0, x1, y0, y1 = query_span(st, p, dn)
-    for by in range(y0, y1 + 1):
-        xa = x0
-        while xa <= x1:
-            xa, q0, q1, lo, hi = row_run(st, b, by, xa, x1)
-            for q in range(q0, q1):
-                j = st.hash_ids[b, q]
-                if j != i and lo <= st.bucket_of[b, j] <= hi:
-                    rel = st.pos[b, j] - p
-                    d = rel.norm()
-                    if d < dn and d > 1e-9:
-                        a = 1.0 - d / dn
-                        bw = rel / d
-                        br = vec2(ct * bw.x + sn * bw.y, -sn * bw.x + ct * bw.y)
-                        push -= a * br
-                        if wt > 0.0 and br.x > 0.0 and (st.vel[b, j] - st.vel[b, i]).dot(bw) < 0.0:
-                            side += a * vec2(br.y, -br.x)
-    u += st.params[b, P.w_n] * push + wt * side + st.params[b, P.w_o] * proximity_vector(st, b, i)
+    r = Repulsion(p=p, ct=ct, sn=sn, dn=st.params[b, P.d_n], wt=st.params[b, P.w_t], push=vec2(0.0, 0.0),
+                  side=vec2(0.0, 0.0))
+    for_each_neighbour(st, b, i, p, r.dn, repel, r)
+    u += st.params[b, P.w_n] * r.push + r.wt * r.side + st.params[b, P.w_o] * proximity_vector(st, b, i)
     e = 0.0
     if u.norm() > 1e-12:
         e = ti.atan2(u.y, u.x)

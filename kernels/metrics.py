@@ -3,30 +3,37 @@ from integers and fixed-order sums."""
 
 import taichi as ti
 
-from space_ti.kernels.neighbours import query_span, row_run
-from space_ti.kernels.sensing import far_from_walls
-from space_ti.kernels.state import C, D_H, D_ROBOTS, D_W
+from space_ti.kernels.neighbours import for_each_neighbour
+from space_ti.kernels.sensing import for_each_wall_cell
+from space_ti.kernels.state import C, D_ROBOTS
+
+
+# What `touch_wall` reads (a point, the reach that counts as touching) and finds.
+WallTouch = ti.types.struct(p=ti.math.vec2, reach=ti.f32, hit=ti.i32)
+
+
+@ti.func
+def touch_wall(st: ti.template(), lo, w: ti.template()):
+    cell = st.consts[C.cell_size]
+    if (w.p - ti.min(ti.max(w.p, lo), lo + cell)).norm() < w.reach:
+        w.hit = 1
 
 
 @ti.func
 def near_wall(st: ti.template(), b: ti.i32, i: ti.i32, reach: ti.f32) -> ti.i32:
-    cell = st.consts[C.cell_size]
-    p = st.pos[b, i]
-    span = ti.cast(ti.ceil(reach / cell), ti.i32)
-    if far_from_walls(st, p, reach) == 1:
-        span = -1
-    cx = ti.cast(ti.floor(p.x / cell), ti.i32)
-    cy = ti.cast(ti.floor(p.y / cell), ti.i32)
-    hit = 0
-    for oy in range(-span, span + 1):
-        for ox in range(-span, span + 1):
-            x = ti.min(ti.max(cx + ox, 0), st.dims[D_W] - 1)
-            y = ti.min(ti.max(cy + oy, 0), st.dims[D_H] - 1)
-            if st.occ[y * st.dims[D_W] + x] == 1:
-                lo = ti.math.vec2(x * cell, y * cell)
-                if (p - ti.min(ti.max(p, lo), lo + cell)).norm() < reach:
-                    hit = 1
-    return hit
+    w = WallTouch(p=st.pos[b, i], reach=reach, hit=0)
+    for_each_wall_cell(st, w.p, reach, touch_wall, w)
+    return w.hit
+
+
+# What `count_contact` reads (robot i's position, the contact distance) and counts.
+Contacts = ti.types.struct(p=ti.math.vec2, contact=ti.f32, pairs=ti.i32)
+
+
+@ti.func
+def count_contact(st: ti.template(), b: ti.i32, i: ti.i32, j: ti.i32, c: ti.template()):
+    if j > i and (st.pos[b, j] - c.p).norm() < c.contact:
+        c.pairs += 1
 
 
 @ti.func
@@ -38,23 +45,15 @@ def measure(st: ti.template(), b: ti.i32, t: ti.i32):
         st.vel[b, i] = (st.pos[b, i] - st.prev[b, i]) / st.consts[C.tick]
     radius = st.consts[C.robot_radius]
     contact = 2.0 * radius + st.consts[C.contact_clearance]
-    pairs = 0
+    c = Contacts(p=ti.math.vec2(0.0, 0.0), contact=contact, pairs=0)
     walls = 0
     path = 0.0
     for i in range(st.dims[D_ROBOTS]):
-        p = st.pos[b, i]
-        x0, x1, y0, y1 = query_span(st, p, contact)
-        for by in range(y0, y1 + 1):
-            xa = x0
-            while xa <= x1:
-                xa, q0, q1, lo, hi = row_run(st, b, by, xa, x1)
-                for q in range(q0, q1):
-                    j = st.hash_ids[b, q]
-                    if j > i and lo <= st.bucket_of[b, j] <= hi and (st.pos[b, j] - p).norm() < contact:
-                        pairs += 1
+        c.p = st.pos[b, i]
+        for_each_neighbour(st, b, i, c.p, contact, count_contact, c)
         walls += near_wall(st, b, i, radius + st.consts[C.contact_clearance])
         path += st.vel[b, i].norm() * st.consts[C.tick]
-    st.contact_curve[b, t] = pairs
+    st.contact_curve[b, t] = c.pairs
     st.wall_curve[b, t] = walls
     st.path_curve[b, t] = path
     st.cover_curve[b, t] = st.covered[b]

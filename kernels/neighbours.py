@@ -70,3 +70,20 @@ def row_run(st: ti.template(), b: ti.i32, by: ti.i32, x0: ti.i32, x1: ti.i32):
     return (last + 1, st.hash_start[b, slot_of(st, x0, by)], st.hash_start[b, slot_of(st, last, by) + 1],
             row + x0, row + last)
 
+
+
+@ti.func
+def for_each_neighbour(st: ti.template(), b: ti.i32, i: ti.i32, p, radius: ti.f32, visit: ti.template(),
+                       acc: ti.template()):
+    """visit(st, b, i, j, acc) for every robot j != i whose bucket lies in the span of `radius` around p, in
+    bucket order and robot order within a bucket; `acc` (passed by reference) carries what the visitor
+    needs and sums."""
+    x0, x1, y0, y1 = query_span(st, p, radius)
+    for by in range(y0, y1 + 1):
+        xa = x0
+        while xa <= x1:
+            xa, q0, q1, lo, hi = row_run(st, b, by, xa, x1)
+            for q in range(q0, q1):
+                j = st.hash_ids[b, q]
+                if j != i and lo <= st.bucket_of[b, j] <= hi:
+                    visit(st, b, i, j, acc)

@@ -5,9 +5,9 @@ Robots are visited in id order and every push is applied at once, so the result 
 
 import taichi as ti
 
-from space_ti.kernels.neighbours import query_span, row_run
-from space_ti.kernels.sensing import far_from_walls
-from space_ti.kernels.state import C, COLLISION_SWEEPS, D_H, D_ROBOTS, D_W
+from space_ti.kernels.neighbours import for_each_neighbour
+from space_ti.kernels.sensing import for_each_wall_cell
+from space_ti.kernels.state import C, COLLISION_SWEEPS, D_ROBOTS
 
 vec2 = ti.math.vec2
 # An overlap this small (0.1 mm, far below the tolerance, above float32 rounding of positions tens of
@@ -15,42 +15,60 @@ vec2 = ti.math.vec2
 SETTLED = 1e-4
 
 
+# What `push_out` reads (the cell edge, the robot radius) and changes (the robot's position, the deepest
+# penetration met).
+WallPush = ti.types.struct(p=vec2, cell=ti.f32, radius=ti.f32, deepest=ti.f32)
+
+
+@ti.func
+def push_out(st: ti.template(), lo, w: ti.template()):
+    """Move the disk at w.p clear of the wall cell with lower-left corner lo."""
+    cell, radius = w.cell, w.radius
+    q = ti.min(ti.max(w.p, lo), lo + cell)
+    rel = w.p - q
+    d = rel.norm()
+    if d < radius:
+        w.deepest = ti.max(w.deepest, radius - d)
+        if d > 1e-7:
+            w.p += rel / d * (radius - d)
+        else:
+            # Centre inside the wall cell: leave by the nearest face.
+            centre = lo + 0.5 * cell
+            away = w.p - centre
+            if ti.abs(away.x) >= ti.abs(away.y):
+                w.p.x = centre.x + ti.math.sign(away.x + 1e-12) * (0.5 * cell + radius)
+            else:
+                w.p.y = centre.y + ti.math.sign(away.y + 1e-12) * (0.5 * cell + radius)
+
+
 @ti.func
 def push_out_of_walls(st: ti.template(), b: ti.i32, i: ti.i32) -> ti.f32:
     """Move robot i so its disk clears every obstacle cell; returns the deepest penetration found. Most
     robots are far from any wall, which the clearance bound of their cell tells without a scan."""
-    cell = st.consts[C.cell_size]
-    radius = st.consts[C.robot_radius]
-    p = st.pos[b, i]
-    span = ti.cast(ti.ceil(radius / cell), ti.i32)
-    if far_from_walls(st, p, radius) == 1:
-        span = -1
-    cx = ti.cast(ti.floor(p.x / cell), ti.i32)
-    cy = ti.cast(ti.floor(p.y / cell), ti.i32)
-    deepest = 0.0
-    for oy in range(-span, span + 1):
-        for ox in range(-span, span + 1):
-            x = ti.min(ti.max(cx + ox, 0), st.dims[D_W] - 1)
-            y = ti.min(ti.max(cy + oy, 0), st.dims[D_H] - 1)
-            if st.occ[y * st.dims[D_W] + x] == 1:
-                lo = vec2(x * cell, y * cell)
-                q = ti.min(ti.max(p, lo), lo + cell)
-                rel = p - q
-                d = rel.norm()
-                if d < radius:
-                    deepest = ti.max(deepest, radius - d)
-                    if d > 1e-7:
-                        p += rel / d * (radius - d)
-                    else:
-                        # Centre inside the wall cell: leave by the nearest face.
-                        centre = lo + 0.5 * cell
-                        away = p - centre
-                        if ti.abs(away.x) >= ti.abs(away.y):
-                            p.x = centre.x + ti.math.sign(away.x + 1e-12) * (0.5 * cell + radius)
-                        else:
-                            p.y = centre.y + ti.math.sign(away.y + 1e-12) * (0.5 * cell + radius)
-    st.pos[b, i] = p
-    return deepest
+    w = WallPush(p=st.pos[b, i], cell=st.consts[C.cell_size], radius=st.consts[C.robot_radius], deepest=0.0)
+    for_each_wall_cell(st, w.p, w.radius, push_out, w)
+    st.pos[b, i] = w.p
+    return w.deepest
+
+
+# What `push_apart` reads (the contact distance) and sums (the largest overlap, whether robot i moved).
+Overlap = ti.types.struct(contact=ti.f32, worst=ti.f32, moved=ti.i32)
+
+
+@ti.func
+def push_apart(st: ti.template(), b: ti.i32, i: ti.i32, j: ti.i32, o: ti.template()):
+    rel = st.pos[b, j] - st.pos[b, i]
+    d = rel.norm()
+    if d < o.contact - SETTLED:
+        o.worst = ti.max(o.worst, o.contact - d)
+        n = vec2(1.0, 0.0)
+        if d > 1e-9:
+            n = rel / d
+        half = 0.5 * (o.contact - d)
+        st.pos[b, i] = st.pos[b, i] - half * n
+        st.pos[b, j] = st.pos[b, j] + half * n
+        st.unsettled[b, j] = 1
+        o.moved = 1
 
 
 @ti.func
@@ -67,35 +85,16 @@ def resolve_collisions(st: ti.template(), b: ti.i32):
     for i in range(st.dims[D_ROBOTS]):
         st.unsettled[b, i] = 1
     for _ in range(COLLISION_SWEEPS):
-        worst = 0.0
+        o = Overlap(contact=contact, worst=0.0, moved=0)
         for i in range(st.dims[D_ROBOTS]):
             if st.unsettled[b, i] == 0:
                 continue
             st.unsettled[b, i] = 0
-            moved = 0
-            x0, x1, y0, y1 = query_span(st, st.pos[b, i], contact)
-            for by in range(y0, y1 + 1):
-                xa = x0
-                while xa <= x1:
-                    xa, q0, q1, lo, hi = row_run(st, b, by, xa, x1)
-                    for q in range(q0, q1):
-                        j = st.hash_ids[b, q]
-                        if j != i and lo <= st.bucket_of[b, j] <= hi:
-                            rel = st.pos[b, j] - st.pos[b, i]
-                            d = rel.norm()
-                            if d < contact - SETTLED:
-                                worst = ti.max(worst, contact - d)
-                                n = vec2(1.0, 0.0)
-                                if d > 1e-9:
-                                    n = rel / d
-                                half = 0.5 * (contact - d)
-                                st.pos[b, i] = st.pos[b, i] - half * n
-                                st.pos[b, j] = st.pos[b, j] + half * n
-                                st.unsettled[b, j] = 1
-                                moved = 1
+            o.moved = 0
+            for_each_neighbour(st, b, i, st.pos[b, i], contact, push_apart, o)
             deepest = push_out_of_walls(st, b, i)
-            worst = ti.max(worst, deepest)
-            if moved == 1 or deepest > SETTLED:
+            o.worst = ti.max(o.worst, deepest)
+            if o.moved == 1 or deepest > SETTLED:
                 st.unsettled[b, i] = 1
-        if worst <= st.consts[C.overlap_tolerance]:
+        if o.worst <= st.consts[C.overlap_tolerance]:
             break

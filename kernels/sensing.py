@@ -7,11 +7,17 @@ from space_ti.kernels.state import C, D_DH, D_DW, D_H, D_ROBOTS, D_W, FREE, OBST
 
 
 @ti.func
+def grid_cell(p, size: ti.f32, W: ti.i32, H: ti.i32) -> ti.i32:
+    """Flat index of the cell holding point p in a W x H grid of cells `size` metres wide, clamped to it."""
+    inv = 1.0 / size
+    cx = ti.min(ti.max(ti.cast(ti.floor(p.x * inv), ti.i32), 0), W - 1)
+    cy = ti.min(ti.max(ti.cast(ti.floor(p.y * inv), ti.i32), 0), H - 1)
+    return cy * W + cx
+
+
+@ti.func
 def cell_of(st: ti.template(), p) -> ti.i32:
-    inv = 1.0 / st.consts[C.cell_size]
-    cx = ti.min(ti.max(ti.cast(ti.floor(p.x * inv), ti.i32), 0), st.dims[D_W] - 1)
-    cy = ti.min(ti.max(ti.cast(ti.floor(p.y * inv), ti.i32), 0), st.dims[D_H] - 1)
-    return cy * st.dims[D_W] + cx
+    return grid_cell(p, st.consts[C.cell_size], st.dims[D_W], st.dims[D_H])
 
 
 # Wall tests are skipped where the clearance bound exceeds the reach by this much (metres): float32
@@ -27,11 +33,26 @@ def far_from_walls(st: ti.template(), p, reach: ti.f32) -> ti.i32:
 
 
 @ti.func
+def for_each_wall_cell(st: ti.template(), p, reach: ti.f32, visit: ti.template(), acc: ti.template()):
+    """visit(st, lo, acc) for each wall cell (lo its lower-left corner in metres) of the square of cells
+    within `reach` of p, row by row; for none when the clearance bound of p's cell rules walls out."""
+    cell = st.consts[C.cell_size]
+    span = ti.cast(ti.ceil(reach / cell), ti.i32)
+    if far_from_walls(st, p, reach) == 1:
+        span = -1
+    cx = ti.cast(ti.floor(p.x / cell), ti.i32)
+    cy = ti.cast(ti.floor(p.y / cell), ti.i32)
+    for oy in range(-span, span + 1):
+        for ox in range(-span, span + 1):
+            x = ti.min(ti.max(cx + ox, 0), st.dims[D_W] - 1)
+            y = ti.min(ti.max(cy + oy, 0), st.dims[D_H] - 1)
+            if st.occ[y * st.dims[D_W] + x] == 1:
+                visit(st, ti.math.vec2(x * cell, y * cell), acc)
+
+
+@ti.func
 def density_cell_of(st: ti.template(), p) -> ti.i32:
-    inv = 1.0 / st.consts[C.density_cell]
-    cx = ti.min(ti.max(ti.cast(ti.floor(p.x * inv), ti.i32), 0), st.dims[D_DW] - 1)
-    cy = ti.min(ti.max(ti.cast(ti.floor(p.y * inv), ti.i32), 0), st.dims[D_DH] - 1)
-    return cy * st.dims[D_DW] + cx
+    return grid_cell(p, st.consts[C.density_cell], st.dims[D_DW], st.dims[D_DH])
 
 
 @ti.func

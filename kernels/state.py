@@ -21,6 +21,9 @@ from space_ti.config import hot_names, kernel_constant_names
 # Unknown / free / obstacle, as stored in `known`.
 UNKNOWN, FREE, OBSTACLE = 0, 1, 2
 FAR = 1 << 30  # frontier distance of a cell no frontier can be reached from
+# The four neighbours (dx, dy) of a grid cell, in the order every wavefront offers them: west, east, south,
+# north. Gradients are (east - west, north - south) / 2.
+NEIGHBOURS4 = ((-1, 0), (1, 0), (0, -1), (0, 1))
 
 
 

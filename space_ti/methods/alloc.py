@@ -20,10 +20,10 @@ import taichi as ti
 
 from space_ti.config import SimConfig
 from space_ti.errors import SpaceError
-from space_ti.kernels.control import field_guidance, unit
-from space_ti.kernels.frontier import traversable
+from space_ti.kernels.control import distance_gradient, field_guidance, rim_distance, unit
+from space_ti.kernels.frontier import nearer, traversable, wavefront
 from space_ti.kernels.sensing import cell_of
-from space_ti.kernels.state import D_H, D_ROBOTS, D_W, FAR, P
+from space_ti.kernels.state import D_H, D_ROBOTS, D_W, FAR, NEIGHBOURS4, P
 from space_ti.methods.base import Method
 
 # Distance fields allocated per environment: as many as `alloc_clusters` may ask for, which then picks how
@@ -32,7 +32,17 @@ MAX_CLUSTERS = int(SimConfig.__dataclass_fields__["alloc_clusters"].metadata["hi
 # Bytes per map cell per environment: K_MAX distance fields, the cluster labels and the queue.
 BYTES_PER_CELL = 4 * (MAX_CLUSTERS + 2)
 
-_NEIGHBOURS8 = ((1, 0), (-1, 0), (0, 1), (0, -1), (1, 1), (-1, 1), (1, -1), (-1, -1))
+_NEIGHBOURS8 = NEIGHBOURS4 + ((1, 1), (-1, 1), (1, -1), (-1, -1))
+
+
+@ti.func
+def unlabelled(st: ti.template(), b: ti.i32, grid: ti.template(), row: ti.i32, v: ti.i32, n: ti.i32) -> ti.i32:
+    """A label wave: an unlabelled traversable cell takes label v."""
+    joined = 0
+    if grid[row, n] == -1 and traversable(st, b, n) == 1:
+        grid[row, n] = v
+        joined = 1
+    return joined
 
 
 @ti.data_oriented
@@ -64,7 +74,7 @@ class Alloc(Method):
         self.count = place((B,))  # clusters kept at the last update
         self.label = place((B, HW))  # a frontier cell's component (its first cell), then its kept cluster
         self.queue = place((B, HW))
-        self.cdist = place((B, MAX_CLUSTERS, HW))
+        self.cdist = place((B * MAX_CLUSTERS, HW))  # row b * MAX_CLUSTERS + k: cluster k's distance field
         self.top_size = place((B, MAX_CLUSTERS))
         self.top_seed = place((B, MAX_CLUSTERS))
         self.rdist = place((B, N, MAX_CLUSTERS))  # robot i's path distance to cluster k
@@ -84,17 +94,11 @@ class Alloc(Method):
         """(N,) cluster index of each robot as of the last update; -1 where it follows D_f."""
         return self.assign.to_numpy()[env, : self.state.robot_count]
 
-    def clusters(self, env: int = 0):
-        """(H*W,) the kept cluster whose wavefront reached each known traversable cell first at the last
-        update (-1: none), the partition of the known map the merge used; reshape to the map to draw it."""
-        H, W = self.state.map_shape
-        return self.label.to_numpy()[env, : H * W]
-
     def cluster_distance(self, env: int = 0):
         """(count, H*W) path distance in cells to each kept cluster; -1 where it cannot be reached."""
         k = int(self.count.to_numpy()[env])
         H, W = self.state.map_shape
-        d = self.cdist.to_numpy()[env, :k, : H * W]
+        d = self.cdist.to_numpy().reshape(self.state.envs, MAX_CLUSTERS, -1)[env, :k, : H * W]
         return np.where(d >= FAR, -1, d)
 
     # ------------------------------------------------------------------------------------------ kernels
@@ -152,7 +156,6 @@ class Alloc(Method):
     def merge_small(self, st: ti.template(), b: ti.i32, m: ti.i32):
         """Relabel every traversable cell by its nearest kept cluster (one multi-source wavefront), so the
         frontier cells of dropped components join the kept cluster that reaches them first."""
-        W = st.dims[D_W]
         tail = 0
         for c in range(st.dims[D_W] * st.dims[D_H]):
             own = -1
@@ -164,21 +167,12 @@ class Alloc(Method):
             if own >= 0:
                 self.queue[b, tail] = c
                 tail += 1
-        head = 0
-        while head < tail:
-            c = self.queue[b, head]
-            head += 1
-            for k in ti.static(range(4)):
-                n = c + ti.static((-1, 1, 0, 0)[k]) + ti.static((0, 0, -1, 1)[k]) * W
-                if self.label[b, n] == -1 and traversable(st, b, n) == 1:
-                    self.label[b, n] = self.label[b, c]
-                    self.queue[b, tail] = n
-                    tail += 1
+        wavefront(st, b, self.queue, tail, self.label, b, unlabelled)
 
     @ti.func
     def cluster_bfs(self, st: ti.template(), b: ti.i32, k: ti.i32):
         """Wavefront distance from the frontier cells of cluster k, over known traversable cells."""
-        W = st.dims[D_W]
+        row = b * MAX_CLUSTERS + k
         tail = 0
         for c in range(st.dims[D_W] * st.dims[D_H]):
             d = FAR
@@ -186,31 +180,8 @@ class Alloc(Method):
                 d = 0
                 self.queue[b, tail] = c
                 tail += 1
-            self.cdist[b, k, c] = d
-        head = 0
-        while head < tail:
-            c = self.queue[b, head]
-            head += 1
-            nd = self.cdist[b, k, c] + 1
-            for q in ti.static(range(4)):
-                n = c + ti.static((-1, 1, 0, 0)[q]) + ti.static((0, 0, -1, 1)[q]) * W
-                if self.cdist[b, k, n] > nd and traversable(st, b, n) == 1:
-                    self.cdist[b, k, n] = nd
-                    self.queue[b, tail] = n
-                    tail += 1
-
-    @ti.func
-    def distance_at(self, st: ti.template(), b: ti.i32, k: ti.i32, c: ti.i32) -> ti.i32:
-        """Cluster k's distance at cell c; a cell on the rim by a wall, outside the wavefront's domain,
-        reads one more than its nearest neighbour (as distance_gradient does for D_f)."""
-        W = st.dims[D_W]
-        d = self.cdist[b, k, c]
-        if d >= FAR:
-            d = ti.min(ti.min(self.cdist[b, k, c + 1], self.cdist[b, k, c - 1]),
-                       ti.min(self.cdist[b, k, c + W], self.cdist[b, k, c - W]))
-            if d < FAR:
-                d += 1
-        return d
+            self.cdist[row, c] = d
+        wavefront(st, b, self.queue, tail, self.cdist, row, nearer)
 
     @ti.func
     def allocate(self, st: ti.template(), b: ti.i32, m: ti.i32):
@@ -218,7 +189,7 @@ class Alloc(Method):
         for i in range(N):
             c = cell_of(st, st.pos[b, i])
             for k in range(m):
-                self.rdist[b, i, k] = self.distance_at(st, b, k, c)
+                self.rdist[b, i, k] = rim_distance(self.cdist, b * MAX_CLUSTERS + k, c, st.dims[D_W])
         for i in range(N):
             best, best_rank, best_d = -1, N, FAR
             for k in range(m):
@@ -233,28 +204,12 @@ class Alloc(Method):
             self.assign[b, i] = best
 
     @ti.func
-    def cluster_gradient(self, st: ti.template(), b: ti.i32, k: ti.i32, c: ti.i32):
-        """Four-neighbour central difference of cluster k's field; unreachable neighbours read flat."""
-        W = st.dims[D_W]
-        d0 = self.distance_at(st, b, k, c)
-        g = ti.math.vec2(0.0, 0.0)
-        if d0 < FAR:
-            e, w = self.cdist[b, k, c + 1], self.cdist[b, k, c - 1]
-            n, s = self.cdist[b, k, c + W], self.cdist[b, k, c - W]
-            fe = ti.cast(e if e < FAR else d0, ti.f32)
-            fw = ti.cast(w if w < FAR else d0, ti.f32)
-            fn = ti.cast(n if n < FAR else d0, ti.f32)
-            fs = ti.cast(s if s < FAR else d0, ti.f32)
-            g = ti.math.vec2(fe - fw, fn - fs) * 0.5
-        return g, d0
-
-    @ti.func
     def guidance(self, st: ti.template(), b: ti.i32, i: ti.i32, t: ti.i32) -> ti.math.vec2:
         k = self.assign[b, i]
         g = ti.math.vec2(0.0, 0.0)
         follow = 0
         if k >= 0:
-            grad, d0 = self.cluster_gradient(st, b, k, cell_of(st, st.pos[b, i]))
+            grad, d0 = distance_gradient(self.cdist, b * MAX_CLUSTERS + k, cell_of(st, st.pos[b, i]), st.dims[D_W])
             if d0 < FAR:
                 g = st.params[b, P.w_f] * unit(-grad)
                 follow = 1
