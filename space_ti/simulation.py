@@ -5,122 +5,17 @@ boundary), owns a `SwarmState`, and orchestrates the fused tick kernel; kernels 
 from __future__ import annotations
 
 import math
-import os
 import weakref
-from dataclasses import dataclass
 
 import numpy as np
 
-from space_ti import runtime
+from space_ti import capacity, runtime
 from space_ti.config import SimConfig
 from space_ti.errors import SpaceError
-from space_ti.maps import cspace_mask, place_robots, reachable_mask, start_point
+from space_ti.layout import bucket_size, density_grid, layout_of
+from space_ti.maps import place_robots
 from space_ti.methods import method_class
 from space_ti.scenes import Scene
-
-# Bytes per grid cell and environment: known, phi, D_f, BFS queue.
-BYTES_PER_CELL = 1 + 4 + 4 + 4
-BYTES_PER_TICK = 4 * 4  # the four per-tick curves
-RECORD_CHUNK = 256  # ticks of poses a recording simulation copies out per launch
-
-
-def memory_limit() -> int:
-    """Field memory a simulation may ask for: 60% of physical memory, or of the address-space limit."""
-    import resource
-
-    total = os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES")
-    soft, _ = resource.getrlimit(resource.RLIMIT_AS)
-    if soft != resource.RLIM_INFINITY:
-        total = min(total, soft)
-    return int(0.6 * total)
-
-
-def field_bytes(B: int, N: int, cells: int, disk: int, ticks: int, record_chunk: int) -> int:
-    from space_ti.kernels.state import POW_TABLE
-
-    # vis_run holds at most (disk + rows) / 2 pairs of int32 per robot, with rows <= 2 sqrt(disk) + 1.
-    return (B * cells * BYTES_PER_CELL + B * (ticks + 1) * BYTES_PER_TICK
-            + B * N * (disk + 2 * math.isqrt(disk) + 2) * 4 + B * max(1, record_chunk) * N * 12 + B * 2 * POW_TABLE * 4)
-
-
-@dataclass(frozen=True)
-class Layout:
-    """What a map means for a robot of a given radius: computed once per (map, radius)."""
-
-    cspace: np.ndarray
-    reach: np.ndarray
-    start: tuple[int, int]
-    reach_cells: int
-
-
-def layout_of(plan, radius: float) -> Layout:
-    cspace = cspace_mask(plan.occ, plan.cell, radius)
-    if not cspace.any():
-        raise SpaceError(f"{plan.name}: no free space is wide enough for a robot of radius {radius} m")
-    start = start_point(plan.occ, cspace)
-    reach = reachable_mask(plan.occ, plan.cell, radius, start)
-    return Layout(cspace, reach, start, int(reach.sum()))
-
-
-def bucket_size(cfg: SimConfig) -> float:
-    """Spatial-hash bucket side in metres: two robots in non-adjacent buckets cannot touch within a tick."""
-    return 2 * cfg.robot_radius + max(cfg.contact_clearance, 2 * cfg.wheel_speed * cfg.tick) + 0.01
-
-
-def density_shape(map_shape: tuple[int, int], cell: float, density_cell: float) -> tuple[int, int]:
-    H, W = map_shape
-    return int(math.ceil(H * cell / density_cell)), int(math.ceil(W * cell / density_cell))
-
-
-def state_key(envs: int, robots: int, map_shape: tuple[int, int], cfg: SimConfig, method: str,
-              record: bool = False) -> tuple:
-    """What a `SwarmState` and its compiled kernels are made for: (B, robot capacity, grid capacity,
-    density capacity, disk size, max ticks, record chunk, method). Simulations with equal keys can share
-    one state, which saves the seconds a compile of the fused tick costs; a sweep keeps tasks of one key
-    on one worker."""
-    from space_ti.kernels import state as S
-
-    Hd, Wd = density_shape(map_shape, cfg.cell_size, cfg.density_cell)
-    disk = S.sensing_disk(cfg.sensing_radius / cfg.cell_size)
-    return (envs, S.robot_capacity(robots), S.cell_capacity(map_shape[0] * map_shape[1]),
-            S.cell_capacity(Hd * Wd), disk.shape[0], cfg.max_ticks, RECORD_CHUNK if record else 0, method)
-
-
-def density_grid(reach: np.ndarray, cell: float, density_cell: float) -> np.ndarray:
-    """(Hd, Wd) mask of density cells holding reachable free space; a density cell spans whole
-    occupancy cells only when `density_cell` is a multiple of `cell`, else cells are assigned by centre."""
-    Hd, Wd = density_shape(reach.shape, cell, density_cell)
-    ys, xs = np.nonzero(reach)
-    mask = np.zeros((Hd, Wd), bool)
-    mask[np.minimum(((ys + 0.5) * cell / density_cell).astype(int), Hd - 1),
-         np.minimum(((xs + 0.5) * cell / density_cell).astype(int), Wd - 1)] = True
-    return mask
-
-
-class _Pool:
-    """Released states by shape, so a sweep's next run on the same map reuses fields and compiled kernels."""
-
-    def __init__(self, keep: int = 2):
-        self.keep = keep
-        self.free: dict[tuple, list] = {}
-
-    def take(self, key):
-        items = self.free.get(key)
-        return items.pop() if items else None
-
-    def give(self, key, item) -> None:
-        self.free.setdefault(key, []).append(item)
-        while sum(len(v) for v in self.free.values()) > self.keep:
-            oldest = next(k for k, v in self.free.items() if v)
-            state, method = self.free[oldest].pop(0)
-            method.destroy()
-            state.destroy()
-            if not self.free[oldest]:
-                del self.free[oldest]
-
-
-_pool = _Pool()
-
 
 class Simulation:
     """B environments (one per seed) of one scene, stepping in lockstep; each stops at its own T_cov.
@@ -150,34 +45,37 @@ class Simulation:
         B, N = len(self.seeds), scene.robots
         disk = S.sensing_disk(cfg.sensing_radius / plan.cell)
         self.max_ticks = cfg.max_ticks
-        self.record_chunk = RECORD_CHUNK if record else 0
-        key = state_key(B, N, (H, W), cfg, scene.method, record)
-        capacity, cells, density_cells = key[1:4]
-        need = field_bytes(B, capacity, cells, disk.shape[0], self.max_ticks, self.record_chunk)
-        if need > memory_limit():
+        self.record_chunk = capacity.RECORD_CHUNK if record else 0
+        self.method_cls = method_class(scene.method)
+        key = capacity.state_key(B, N, (H, W), cfg, scene.method, record)
+        robot_cap, cells, density_cells = key[1:4]
+        own = self.method_cls.field_bytes(B, robot_cap, cells)
+        need = capacity.field_bytes(B, robot_cap, cells, disk.shape[0], self.max_ticks, self.record_chunk) + own
+        limit = capacity.memory_limit()
+        if need > limit:
+            mine = f" ({own / 2**30:.1f} GiB of them {scene.method}'s own)" if own else ""
             raise SpaceError(f"{plan.name}: {W} x {H} cells, {N} robots, {self.max_ticks} ticks x {B} environments "
-                             f"need {need / 2**30:.1f} GiB of fields, more than the {memory_limit() / 2**30:.1f} GiB "
+                             f"need {need / 2**30:.1f} GiB of fields{mine}, more than the {limit / 2**30:.1f} GiB "
                              f"this machine allows")
         self.layout = layout_of(plan, cfg.robot_radius)
         self.start_xy = place_robots(plan.occ, plan.cell, cfg.robot_radius, N, self.layout.start,
                                      gap=cfg.contact_clearance, name=plan.name)
-        self.method_cls = method_class(scene.method)
 
         # SI -> cells and ticks, here and nowhere else.
         bucket = bucket_size(cfg)
         bucket_cols = int(math.ceil(W * plan.cell / bucket)) + 1
         self.density_free = density_grid(self.layout.reach, plan.cell, cfg.density_cell)
-        reused = _pool.take(key)
+        reused = capacity.pool.take(key)
         # A new state allocates fields and compiles (or loads from Taichi's cache) its kernels: most of
         # a sweep task's set-up when it happens; the sweep counts them.
         self.new_state = reused is None
         if reused is not None:
             self.state, self.method = reused
         else:
-            self.state = S.SwarmState(B, capacity, cells, density_cells, disk, self.max_ticks, self.record_chunk)
+            self.state = S.SwarmState(B, robot_cap, cells, density_cells, disk, self.max_ticks, self.record_chunk)
             self.method = self.method_cls(self.state)
         self.state.load_scene(plan.occ, self.layout.cspace, self.layout.reach, self.density_free, disk, bucket_cols, N)
-        self._finalizer = weakref.finalize(self, _pool.give, key, (self.state, self.method))
+        self._finalizer = weakref.finalize(self, capacity.pool.give, key, (self.state, self.method))
 
         self.target_cells = int(math.ceil(cfg.coverage_target * self.layout.reach_cells))
         consts = S.C.pack({**cfg.to_dict(), "cell_size": plan.cell, "bucket": bucket,

@@ -203,18 +203,19 @@ def test_alloc_splits_robots_that_frontier_sends_together():
 
 
 def test_alloc_refuses_cluster_fields_beyond_memory(monkeypatch):
-    import space_ti.simulation as simulation
+    """The method's own fields count against the budget before anything is allocated: a budget that holds
+    the shared fields and half of alloc's is refused, naming alloc's share."""
+    from space_ti import capacity
     from space_ti.kernels.state import sensing_disk
-    from space_ti.methods.alloc import BYTES_PER_CELL
+    from space_ti.methods.alloc import Alloc
 
     plan = fork()
-    monkeypatch.setattr(simulation, "_pool", simulation._Pool())  # so no built method is handed back
-    _, capacity, cells = simulation.state_key(1, 3, plan.occ.shape, FORK, "alloc")[:3]
-    core = simulation.field_bytes(1, capacity, cells, sensing_disk(FORK.sensing_radius / 0.1).shape[0],
-                                  FORK.max_ticks, 0)
-    monkeypatch.setattr(simulation, "memory_limit", lambda: core + cells * BYTES_PER_CELL // 2)
-    with pytest.raises(SpaceError, match="^alloc: .* cluster distance fields"):
+    _, robots, cells = capacity.state_key(1, 3, plan.occ.shape, FORK, "alloc")[:3]
+    core = capacity.field_bytes(1, robots, cells, sensing_disk(FORK.sensing_radius / 0.1).shape[0], FORK.max_ticks, 0)
+    monkeypatch.setattr(capacity, "memory_limit", lambda: core + Alloc.field_bytes(1, robots, cells) // 2)
+    with pytest.raises(SpaceError, match=r"GiB of fields \(.* GiB of them alloc's own\)"):
         Simulation(Scene(plan, "alloc", 3), FORK, seed=1)
+    Simulation(Scene(plan, "frontier", 3), FORK, seed=1).close()  # the shared fields alone fit
 
 
 def test_alloc_cluster_cap_is_a_whole_number_in_range():

@@ -52,7 +52,7 @@ def test_scenes_of_one_capacity_class_share_a_state_and_nothing_leaks_between_th
     """A state pooled from a larger map and swarm of the same class runs a smaller scene exactly as a fresh
     state does: the tick reads the scene's sizes, not the capacities, and nothing of the last scene remains."""
     from space_ti.maps import procedural_map
-    from space_ti.simulation import state_key
+    from space_ti.capacity import state_key
 
     config = SimConfig(max_time=30.0)
     small, large = procedural_map(3, width=10.0, height=9.0, rooms=4), procedural_map(4, width=12.0, height=9.0,

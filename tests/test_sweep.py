@@ -9,12 +9,13 @@ import sqlite3
 import subprocess
 import sys
 import time
+import zlib
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from space_ti.errors import SpaceError
-from space_ti.sweep.db import decode_curve
 from space_ti.sweep.preset import expand, load_preset, parse_where, run_key
 
 MAPS = Path(__file__).resolve().parents[2] / "shared" / "maps"
@@ -201,7 +202,7 @@ def test_smoke_sweep_stores_every_run_once_and_resumes(smoke_db):
         (m, 16, s, "ok") for m in ("frontier", "space") for s in (1, 2)}
     for r in got.values():
         assert r["batch_size"] == 2 and json.loads(r["versions"])["taichi"]
-        curve = decode_curve(r["coverage_curve"])
+        curve = np.frombuffer(zlib.decompress(r["coverage_curve"]), dtype="<f4")  # as db.encode_curve stores it
         assert len(curve) == r["ticks"] + 1 and curve[-1] == pytest.approx(r["coverage"], abs=1e-6)
         assert r["coverage"] >= 0.3 and not r["censored"]
     again = cli("sweep", "smoke", "--db", smoke_db, "--workers", "2")

@@ -19,7 +19,6 @@ import numpy as np
 import taichi as ti
 
 from space_ti.config import SimConfig
-from space_ti.errors import SpaceError
 from space_ti.kernels.control import distance_gradient, field_guidance, rim_distance, unit
 from space_ti.kernels.frontier import nearer, traversable, wavefront
 from space_ti.kernels.sensing import cell_of
@@ -52,17 +51,13 @@ class Alloc(Method):
     parameters = ("w_f", "alloc_clusters")
     uses = ("w_f",)
 
-    def __init__(self, state):
-        from space_ti.simulation import field_bytes, memory_limit
+    @classmethod
+    def field_bytes(cls, envs: int, robots: int, cells: int) -> int:
+        return envs * cells * BYTES_PER_CELL + envs * robots * (MAX_CLUSTERS + 1) * 4
 
+    def __init__(self, state):
         super().__init__(state)
         B, N, HW = state.envs, state.robot_capacity, state.cells
-        own = B * HW * BYTES_PER_CELL + B * N * (MAX_CLUSTERS + 1) * 4
-        need = own + field_bytes(B, N, HW, state.disk_size, state.max_ticks, state.record_chunk)
-        if need > memory_limit():
-            raise SpaceError(f"alloc: {HW} cells x {B} environments need {need / 2**30:.1f} GiB of fields with "
-                             f"the cluster distance fields, more than the {memory_limit() / 2**30:.1f} GiB "
-                             f"this machine allows")
         fb = ti.FieldsBuilder()
 
         def place(shape):

@@ -23,6 +23,12 @@ class Method:
     def __init__(self, state):
         self.state = state
 
+    @classmethod
+    def field_bytes(cls, envs: int, robots: int, cells: int) -> int:
+        """Bytes of the fields the method allocates itself for B environments, N robots and grids of `cells`
+        cells (capacities), counted against the memory budget before any is allocated."""
+        return 0
+
     def weights(self, config: SimConfig) -> dict:
         """Effective values of the hot parameters that depend on the method, by name."""
         w = {"w_f": config.w_f, "w_e": config.w_e, "w_rho": config.w_rho, "w_t": 0.0}

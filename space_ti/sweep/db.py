@@ -60,12 +60,6 @@ def encode_curve(curve) -> bytes:
     return zlib.compress(np.asarray(curve, dtype="<f4").tobytes(), 6)
 
 
-def decode_curve(blob: bytes | None) -> np.ndarray:
-    if not blob:
-        return np.zeros(0, np.float32)
-    return np.frombuffer(zlib.decompress(blob), dtype="<f4")
-
-
 def _pid_alive(pid: int) -> bool:
     try:
         os.kill(pid, 0)

@@ -90,8 +90,8 @@ class Task:
 
     @property
     def state_key(self) -> tuple:
-        """Tasks with equal keys reuse one worker's fields and compiled kernels (see simulation.state_key)."""
-        from space_ti.simulation import state_key
+        """Tasks with equal keys reuse one worker's fields and compiled kernels (see capacity.state_key)."""
+        from space_ti.capacity import state_key
 
         return state_key(len(self.runs), self.robots, self.grid_shape, SimConfig.from_dict(self.config, "task"),
                          self.method)

@@ -1,0 +1,73 @@
+"""What a simulation's fields cost and how they are reused: the memory budget, the capacity key a state and
+its compiled kernels are made for, and the pool of released states."""
+
+from __future__ import annotations
+
+import math
+import os
+
+from space_ti.config import SimConfig
+from space_ti.layout import density_shape
+
+# Bytes per grid cell and environment: known, phi, D_f, BFS queue.
+BYTES_PER_CELL = 1 + 4 + 4 + 4
+BYTES_PER_TICK = 4 * 4  # the four per-tick curves
+RECORD_CHUNK = 256  # ticks of poses a recording simulation copies out per launch
+
+
+def memory_limit() -> int:
+    """Field memory a simulation may ask for: 60% of physical memory, or of the address-space limit."""
+    import resource
+
+    total = os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES")
+    soft, _ = resource.getrlimit(resource.RLIMIT_AS)
+    if soft != resource.RLIM_INFINITY:
+        total = min(total, soft)
+    return int(0.6 * total)
+
+
+def field_bytes(B: int, N: int, cells: int, disk: int, ticks: int, record_chunk: int) -> int:
+    from space_ti.kernels.state import POW_TABLE
+
+    # vis_run holds at most (disk + rows) / 2 pairs of int32 per robot, with rows <= 2 sqrt(disk) + 1.
+    return (B * cells * BYTES_PER_CELL + B * (ticks + 1) * BYTES_PER_TICK
+            + B * N * (disk + 2 * math.isqrt(disk) + 2) * 4 + B * max(1, record_chunk) * N * 12 + B * 2 * POW_TABLE * 4)
+
+
+def state_key(envs: int, robots: int, map_shape: tuple[int, int], cfg: SimConfig, method: str,
+              record: bool = False) -> tuple:
+    """What a `SwarmState` and its compiled kernels are made for: (B, robot capacity, grid capacity,
+    density capacity, disk size, max ticks, record chunk, method). Simulations with equal keys can share
+    one state, which saves the seconds a compile of the fused tick costs; a sweep keeps tasks of one key
+    on one worker."""
+    from space_ti.kernels import state as S
+
+    Hd, Wd = density_shape(map_shape, cfg.cell_size, cfg.density_cell)
+    disk = S.sensing_disk(cfg.sensing_radius / cfg.cell_size)
+    return (envs, S.robot_capacity(robots), S.cell_capacity(map_shape[0] * map_shape[1]),
+            S.cell_capacity(Hd * Wd), disk.shape[0], cfg.max_ticks, RECORD_CHUNK if record else 0, method)
+
+
+class StatePool:
+    """Released states by shape, so a sweep's next run on the same map reuses fields and compiled kernels."""
+
+    def __init__(self, keep: int = 2):
+        self.keep = keep
+        self.free: dict[tuple, list] = {}
+
+    def take(self, key):
+        items = self.free.get(key)
+        return items.pop() if items else None
+
+    def give(self, key, item) -> None:
+        self.free.setdefault(key, []).append(item)
+        while sum(len(v) for v in self.free.values()) > self.keep:
+            oldest = next(k for k, v in self.free.items() if v)
+            state, method = self.free[oldest].pop(0)
+            method.destroy()
+            state.destroy()
+            if not self.free[oldest]:
+                del self.free[oldest]
+
+
+pool = StatePool()
