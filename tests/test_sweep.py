@@ -151,7 +151,7 @@ def test_paper_presets_select_the_declared_maps():
 def test_the_bench_sample_takes_each_n_and_method_once_and_every_map_as_often():
     from collections import Counter
 
-    from space_ti.bench import PAPER_PRESETS, projection_sample
+    from space_ti.bench_sweep import PAPER_PRESETS, projection_sample
 
     for name in PAPER_PRESETS:
         full = expand(load_preset(name), MAPS)
@@ -167,7 +167,7 @@ def test_the_bench_sample_takes_each_n_and_method_once_and_every_map_as_often():
 
 
 def test_a_sweep_projected_from_itself_is_its_own_cost(tmp_path):
-    from space_ti.bench import WORKERS, project
+    from space_ti.bench_sweep import WORKERS, project
     from space_ti.sweep.runner import SweepStats
 
     tasks = expand(load_preset(tiny(tmp_path, "own", methods=("frontier", "space"), robots=(16, 32), seeds=4,
