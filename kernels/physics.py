@@ -77,8 +77,8 @@ def resolve_collisions(st: ti.template(), b: ti.i32):
 
     Only robots moved since their last turn take a turn, checking every neighbour (in both directions):
     a pair neither of whose robots moved is still apart, so in a jam the later sweeps cost only the
-    robots still being pushed, not the whole swarm. (Checking each pair only once per sweep measured
-    slower: 12.1 against 8.1 collision CPU-ms per tick at KTH N = 4096.)
+    robots still being pushed, not the whole swarm. (Checking each pair only once per sweep is slower in
+    dense crowds; docs/performance.md has the measurement.)
     """
     radius = st.consts[C.robot_radius]
     contact = 2.0 * radius

@@ -18,8 +18,8 @@ def init(threads: int | None = None) -> None:
         if threads is not None and want != _threads:
             raise RuntimeError(f"Taichi already runs with {_threads} threads in this process, not {want}")
         return
-    # Taichi's CFG passes (store forwarding, dead-store elimination) take two thirds of the fused tick's
-    # compile, 10-20 s a method, and buy under 5 % of tick time (benchmarked: README, start-up).
+    # Taichi's CFG passes (store forwarding, dead-store elimination) take most of the fused tick's compile
+    # and buy little tick time (docs/performance.md).
     ti.init(arch=ti.cpu, cpu_max_num_threads=want, offline_cache=True, log_level=ti.WARN,
             default_fp=ti.f32, default_ip=ti.i32, random_seed=0, cfg_optimization=False)
     _threads = want
