@@ -41,7 +41,8 @@ class SimConfig:
     # Sensing.
     sensing_radius: float = _p(2.0, "m", 0.1, 20.0, doc="r_s, line-of-sight occupancy sensing radius")
     rab_range: float = _p(0.8, "m", 0.05, 10.0, doc="range-and-bearing range; d_n may not exceed it")
-    proximity_range: float = _p(0.25, "m", 0.0, 2.0, lo_open=True, kernel=True, doc="reach of the 24 proximity rays beyond the body")
+    proximity_range: float = _p(0.25, "m", 0.0, 2.0, lo_open=True, kernel=True,
+                                doc="reach of the 24 proximity rays beyond the body")
     # Layer 2: reactive safety, identical for every method.
     d_n: float = _p(0.5, "m", 0.0, 10.0, lo_open=True, hot=True, doc="personal-space radius of a(d) = max(0, 1 - d/d_n)")
     w_n: float = _p(4.0, "1", 0.0, 100.0, hot=True, doc="neighbour-repulsion weight, the single shared safety parameter")
@@ -52,7 +53,8 @@ class SimConfig:
     w_rho: float = _p(0.6, "1", 0.0, 100.0, hot=True, doc="density weight (SPACE and MMPF)")
     gamma_e: float = _p(0.99, "1/tick", 0.0, 1.0, lo_open=True, hot=True, doc="explore-pheromone decay per tick")
     gamma_rho: float = _p(0.7, "1/tick", 0.0, 1.0, lo_open=True, hot=True, doc="density decay per tick, much faster than gamma_e")
-    density_cell: float = _p(0.5, "m", 0.02, 5.0, kernel=True, doc="cell of the density grid: the scale at which crowding is counted")
+    density_cell: float = _p(0.5, "m", 0.02, 5.0, kernel=True,
+                             doc="cell of the density grid: the scale at which crowding is counted")
     field_period: float = _p(1.0, "s", 0.0, 100.0, lo_open=True, doc="T_f, the period of the frontier-distance BFS")
     # Baseline parameters (used only by their method).
     w_t: float = _p(1.0, "1", 0.0, 100.0, hot=True, doc="lane: handed tangential (right-sidestep) weight")
@@ -63,11 +65,13 @@ class SimConfig:
     # World discretisation and metrics.
     cell_size: float = _p(0.1, "m", 0.02, 1.0, kernel=True, doc="occupancy-grid cell edge")
     door_width: float = _p(0.9, "m", 0.2, 5.0, doc="width of doors carved to join isolated free components")
-    contact_clearance: float = _p(0.05, "m", 0.0, 1.0, kernel=True, doc="a pair is in contact when centres are closer than 2r + this")
+    contact_clearance: float = _p(0.05, "m", 0.0, 1.0, kernel=True,
+                                  doc="a pair is in contact when centres are closer than 2r + this")
     startup_window: float = _p(5.0, "s", 0.0, 1e6, doc="contacts in this first stretch are placement artefacts, not counted")
     coverage_target: float = _p(0.95, "1", 0.0, 1.0, lo_open=True, doc="the coverage that ends a run")
     max_time: float = _p(1500.0, "s", 0.0, 1e7, lo_open=True, doc="a run that has not covered by then is censored")
-    overlap_tolerance: float = _p(0.002, "m", 0.0, 0.1, lo_open=True, kernel=True, doc="largest robot overlap the collision solver leaves")
+    overlap_tolerance: float = _p(0.002, "m", 0.0, 0.1, lo_open=True, kernel=True,
+                                  doc="largest robot overlap the collision solver leaves")
 
     def __post_init__(self):
         for f in fields(self):

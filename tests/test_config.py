@@ -1,16 +1,28 @@
 import math
 
+import numpy as np
 import pytest
 
-from space_ti.config import SimConfig, describe, load_config, parse_assignments
+from space_ti.config import SimConfig, describe, hot_names, kernel_constant_names, load_config, parse_assignments
 from space_ti.errors import SpaceError
 
 
 def test_defaults_are_valid_and_documented():
     cfg = SimConfig()
-    assert cfg.robot_radius == 0.085
+    assert SimConfig.from_dict(cfg.to_dict()) == cfg
     for name, default, unit, doc in describe():
         assert unit and doc, name
+
+
+def test_kernel_parameters_have_one_column_each_by_name():
+    from space_ti.kernels.state import C, P
+
+    assert P.names == tuple(hot_names())
+    assert set(kernel_constant_names()) <= set(C.names) and not set(hot_names()) & set(C.names)
+    row = P.pack({**SimConfig().to_dict(), "w_e": 0.25})
+    assert P.unpack(row)["w_e"] == 0.25 and row[P.w_e] == np.float32(0.25)
+    with pytest.raises(KeyError, match="w_e"):
+        P.pack({name: 0.0 for name in hot_names() if name != "w_e"})
 
 
 def test_units_convert_at_one_boundary():

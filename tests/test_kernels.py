@@ -40,8 +40,9 @@ def make_state(occ, robots=N, disk_radius=12.0, bucket=0.25):
     free = np.ones((2, 2), np.uint8)
     st = S.SwarmState(1, robots, occ.size, free.size, disk, 8)
     st.load_scene(occ, 1 - occ, 1 - occ, free, disk, cols, robots)
-    st.consts.from_numpy(S.C.pack({**CONFIG.to_dict(), "bucket": bucket, "field_period_ticks": CONFIG.field_period_ticks,
-                                   "target_cells": 0, "stop_at_target": 0.0}))
+    st.consts.from_numpy(S.C.pack({**CONFIG.to_dict(), "bucket": bucket,
+                                   "field_period_ticks": CONFIG.field_period_ticks, "target_cells": 0,
+                                   "stop_at_target": 0.0}))
     return st
 
 
@@ -354,7 +355,8 @@ def test_no_overlaps_in_a_jammed_pack(room):
     for seed in range(8):
         pos = 0.4 + lattice * 2 * RADIUS * 0.8 + np.random.default_rng(seed).normal(0, 0.01, (60, 2))
         pair, wall = overlaps_left(st, occ, pos)
-        assert pair <= CONFIG.overlap_tolerance + 1e-5 and wall <= CONFIG.overlap_tolerance + 1e-5, f"seed {seed}: {pair:.4f} m left"
+        tol = CONFIG.overlap_tolerance + 1e-5
+        assert pair <= tol and wall <= tol, f"seed {seed}: {pair:.4f} m left"
 
 
 # ---------------------------------------------------------------------------------------------- drive

@@ -28,7 +28,14 @@ def test_space_covers_the_procedural_building(plan):
     assert m["coverage"] >= 0.95
     assert m["coverage_curve"][m["t_cov"]] >= 0.95 > m["coverage_curve"][m["t_cov"] - 1]
     assert np.all(np.diff(m["coverage_curve"]) >= 0)
-    assert m["path_per_area"] > 0
+    # Derived from the curves as documented: no robot drives faster than the wheel-speed bound, and the
+    # path is per square metre of the area covered at T_cov.
+    cfg = sim.config
+    assert 0 < m["path_length"] <= ROBOTS * cfg.wheel_speed * cfg.tick * m["ticks"]
+    covered = m["coverage"] * sim.layout.reach_cells * plan.cell ** 2
+    assert m["path_per_area"] == pytest.approx(m["path_length"] / covered, rel=1e-6)
+    counted = ROBOTS * (m["t_cov"] - cfg.startup_ticks)
+    assert m["contact_rate"] == pytest.approx(100 * m["contacts"] / counted, rel=1e-12)
     assert sim.tick_of() == m["t_cov"], "an environment stops at its own T_cov"
     sim.close()
 
@@ -92,6 +99,23 @@ def test_live_parameter_change_takes_effect(plan):
     assert sim.config.w_e == 0.0
     with pytest.raises(SpaceError, match="cell_size"):
         sim.set_params(cell_size=0.2)
+    sim.close()
+
+
+def test_every_kernel_parameter_reaches_its_column_by_name(plan):
+    """Each hot parameter (after set_params, with the method's effective weights) and each kernel constant
+    is in the kernels' fields under its own name."""
+    from space_ti.config import hot_names, kernel_constant_names
+    from space_ti.kernels.state import C, P
+
+    sim = Simulation(Scene(plan, "space", ROBOTS), SimConfig(max_time=20.0), seed=2)
+    changed = {name: 0.9 * getattr(sim.config, name) for name in hot_names()}
+    sim.set_params(**changed)
+    want = {**changed, **sim.method.weights(sim.config)}
+    assert P.unpack(sim.state.params.to_numpy()[0]) == pytest.approx(want, rel=1e-6)
+    consts = C.unpack(sim.state.consts.to_numpy())
+    assert {n: consts[n] for n in kernel_constant_names()} == pytest.approx(
+        {n: getattr(sim.config, n) for n in kernel_constant_names()}, rel=1e-6)
     sim.close()
 
 
