@@ -3,9 +3,10 @@ baseline of the benchmark's speed ratio.
 
 Written for clarity, one environment at a time: evaporation is eager (phi <- gamma (phi + d), eqs. 1-2),
 line of sight walks the same visibility tree (`kernels.state.sensing_disk`) ring by ring for all robots at
-once, and D_f is a level-by-level BFS. Each phase function mirrors one stage of `kernels.step.tick` on the
-same input: integer results agree exactly, float results to float32 rounding. Over many ticks the two runs
-drift apart (different summation order), which is why the tests compare phases, not whole runs.
+once, and D_f is a level-by-level BFS. `PHASES` holds, by name, the counterpart of each phase of
+`kernels.step.TICK`, and `tick` runs them in that table's order: on the same input integer results agree
+exactly, float results to float32 rounding. Over many ticks the two runs drift apart (different summation
+order), which is why the tests compare phases and single ticks, not whole runs.
 Collisions are the one sequential phase: Gauss-Seidel in the kernel's visiting order, in plain Python.
 """
 

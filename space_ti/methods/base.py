@@ -2,8 +2,9 @@
 
 A method is a small `@ti.data_oriented` class. The simulator core calls two Taichi functions of it inside
 the tick kernel, `update_fields` (every T_f ticks, after D_f) and `guidance` (every tick, per robot), and
-one Python hook, `weights`, that maps the configuration onto the effective weights the shared kernels
-read. Everything else, the reactive layer included, is the same for every method.
+two Python hooks: `weights` maps the configuration onto the effective weights the shared kernels read,
+and `field_bytes` declares the memory of any fields the method allocates itself. Everything else, the
+reactive layer included, is the same for every method.
 """
 
 
