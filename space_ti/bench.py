@@ -19,6 +19,7 @@ import time
 from pathlib import Path
 
 from space_ti.bench_sweep import PAPER_PRESETS, format_sweep, sweep_projection  # noqa: F401  (PAPER_PRESETS: the CLI's)
+from space_ti.bench_targets import targets
 
 MAPS_DIR = Path(__file__).resolve().parents[2] / "shared" / "maps"
 MAPS = {
@@ -259,39 +260,6 @@ def _fmt_batch(r: dict) -> str:
         return f"{head}  {r['error']}"
     return (f"{head}  batched {r['batched_s']:.2f} s, sequential {r['sequential_s']:.2f} s: "
             f"{r['sequential_s'] / r['batched_s']:.1f}x (stepping only: {r['sequential_step_s'] / r['batched_step_s']:.1f}x)")
-
-
-def targets(res: dict) -> list[dict]:
-    def rate(n, threads=1, name=None):
-        for r in res["throughput"]:
-            if r["robots"] == n and r["threads"] == threads and r["map"] == (name or list(MAPS)[0]) and "error" not in r:
-                return r
-        return None
-
-    out = []
-    r256, r4096 = rate(256), rate(4096)
-    out.append(dict(name="KTH N=256, 1 thread >= 250,000 robot-ticks/s (per CPU-second)",
-                    value=f"{r256['cpu_robot_ticks_per_s']:,.0f}" if r256 else "n/a",
-                    met=(r256["cpu_robot_ticks_per_s"] >= 250_000) if r256 else None))
-    ratio = r4096["cpu_ms_per_tick"] / r256["cpu_ms_per_tick"] if r256 and r4096 else None
-    out.append(dict(name="time per tick N=4096 <= 20x N=256", value=f"{ratio:.1f}x" if ratio else "n/a",
-                    met=(ratio <= 20) if ratio else None))
-    ref = r256.get("reference_robot_ticks_per_s") if r256 else None
-    out.append(dict(name=">= 30x the NumPy reference at N=256",
-                    value=f"{r256['cpu_robot_ticks_per_s'] / ref:.1f}x" if ref else "n/a",
-                    met=(r256["cpu_robot_ticks_per_s"] / ref >= 30) if ref else None))
-    b16 = next((b for b in res["batch"] if b["robots"] == 16 and b["threads"] == 2 and "error" not in b), None)
-    gain = b16["sequential_s"] / b16["batched_s"] if b16 else None
-    out.append(dict(name="N=16: batch of 20 seeds >= 5x faster than 20 sequential runs (2 threads)",
-                    value=f"{gain:.1f}x" if gain else "n/a", met=(gain >= 5) if gain else None))
-    projected = res.get("sweep", {}).get("projected_s")
-    out.append(dict(name="full paper sweep projected under 90 min (2 workers)",
-                    value=f"{projected / 60:.0f} min" if projected else "n/a",
-                    met=(projected < 90 * 60) if projected else None))
-    warm = res.get("startup", {}).get("warm", {}).get("startup_s")
-    out.append(dict(name="first tick within 3 s of process start, warm cache",
-                    value=f"{warm:.2f} s" if warm else "n/a", met=(warm <= 3) if warm else None))
-    return out
 
 
 if __name__ == "__main__":

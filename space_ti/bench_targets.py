@@ -1,0 +1,71 @@
+"""The targets of the performance issue, one row each, checked against a result of `bench.suite`."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Callable
+
+
+def _throughput(res: dict, robots: int) -> dict | None:
+    """The one-thread throughput entry at N = robots on the suite's first map (the KTH floor)."""
+    first = res["throughput"][0]["map"] if res["throughput"] else None
+    return next((r for r in res["throughput"] if r["robots"] == robots and r["threads"] == 1 and r["map"] == first
+                 and "error" not in r), None)
+
+
+def _rate_256(res: dict) -> float | None:
+    r = _throughput(res, 256)
+    return r["cpu_robot_ticks_per_s"] if r else None
+
+
+def _ratio_4096(res: dict) -> float | None:
+    r256, r4096 = _throughput(res, 256), _throughput(res, 4096)
+    return r4096["cpu_ms_per_tick"] / r256["cpu_ms_per_tick"] if r256 and r4096 else None
+
+
+def _over_reference(res: dict) -> float | None:
+    r = _throughput(res, 256)
+    ref = r.get("reference_robot_ticks_per_s") if r else None
+    return r["cpu_robot_ticks_per_s"] / ref if ref else None
+
+
+def _batch_gain(res: dict) -> float | None:
+    b = next((b for b in res["batch"] if b["robots"] == 16 and b["threads"] == 2 and "error" not in b), None)
+    return b["sequential_s"] / b["batched_s"] if b else None
+
+
+def _sweep_minutes(res: dict) -> float | None:
+    s = res.get("sweep", {}).get("projected_s")
+    return s / 60 if s else None
+
+
+def _warm_startup(res: dict) -> float | None:
+    return res.get("startup", {}).get("warm", {}).get("startup_s") or None
+
+
+@dataclass(frozen=True)
+class Target:
+    name: str
+    figure: Callable[[dict], float | None]  # from a suite result; None when it was not measured
+    met: Callable[[float], bool]
+    shown: str  # format of the figure
+
+
+TARGETS = (
+    Target("KTH N=256, 1 thread >= 250,000 robot-ticks/s (per CPU-second)", _rate_256, lambda v: v >= 250_000,
+           "{:,.0f}"),
+    Target("time per tick N=4096 <= 20x N=256", _ratio_4096, lambda v: v <= 20, "{:.1f}x"),
+    Target(">= 30x the NumPy reference at N=256", _over_reference, lambda v: v >= 30, "{:.1f}x"),
+    Target("N=16: batch of 20 seeds >= 5x faster than 20 sequential runs (2 threads)", _batch_gain,
+           lambda v: v >= 5, "{:.1f}x"),
+    Target("full paper sweep projected under 90 min (2 workers)", _sweep_minutes, lambda v: v < 90, "{:.0f} min"),
+    Target("first tick within 3 s of process start, warm cache", _warm_startup, lambda v: v <= 3, "{:.2f} s"),
+)
+
+
+def targets(res: dict) -> list[dict]:
+    out = []
+    for t in TARGETS:
+        v = t.figure(res)
+        out.append(dict(name=t.name, value=t.shown.format(v) if v else "n/a", met=t.met(v) if v else None))
+    return out
