@@ -18,7 +18,8 @@ import tempfile
 import time
 from pathlib import Path
 
-from space_ti.bench_sweep import PAPER_PRESETS, format_sweep, sweep_projection  # noqa: F401  (PAPER_PRESETS: the CLI's)
+from space_ti.bench_sweep import format_sweep, sweep_projection
+from space_ti.presets import PAPER_PRESETS  # noqa: F401  (the CLI checks the maps of bench.PAPER_PRESETS)
 from space_ti.bench_targets import targets
 
 MAPS_DIR = Path(__file__).resolve().parents[2] / "shared" / "maps"

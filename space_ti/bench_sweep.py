@@ -9,7 +9,8 @@ from contextlib import closing
 from dataclasses import replace
 from pathlib import Path
 
-PAPER_PRESETS = ("paper-houseexpo", "paper-kth")
+from space_ti.presets import PAPER_PRESETS
+
 WORKERS = 2
 
 

@@ -98,6 +98,17 @@ def test_unknown_keys_are_errors_naming_the_key(tmp_path):
         load_preset(str(bad))
 
 
+def test_one_registry_tells_sweep_presets_from_figure_scenes():
+    from space_ti.presets import PAPER_PRESETS, presets
+
+    sweeps, figures = presets("sweep"), presets("figure")
+    assert {"fig3", "fig4"} <= set(figures) and set(PAPER_PRESETS) | {"smoke"} <= set(sweeps)
+    assert not set(sweeps) & set(figures)
+    with pytest.raises(SpaceError, match=r"unknown preset 'fig3' \(choose from [^)]*smoke") as err:
+        load_preset("fig3")
+    assert "fig4" not in str(err.value)
+
+
 def test_bad_preset_values_are_one_line_cli_errors(tmp_path):
     bad = tmp_path / "bad.toml"
     bad.write_text(tiny(tmp_path, "x").read_text().replace("seeds = 2", "seeds = 0"))
@@ -151,7 +162,8 @@ def test_paper_presets_select_the_declared_maps():
 def test_the_bench_sample_takes_each_n_and_method_once_and_every_map_as_often():
     from collections import Counter
 
-    from space_ti.bench_sweep import PAPER_PRESETS, projection_sample
+    from space_ti.bench_sweep import projection_sample
+    from space_ti.presets import PAPER_PRESETS
 
     for name in PAPER_PRESETS:
         full = expand(load_preset(name), MAPS)

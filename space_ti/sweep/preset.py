@@ -31,6 +31,7 @@ from pathlib import Path
 
 from space_ti.config import SimConfig, read_toml
 from space_ti.errors import SpaceError
+from space_ti.presets import presets
 
 MAPS_ENV = "SPACE_TI_MAPS"
 DEFAULT_MAPS_DIR = Path("..") / "shared" / "maps"
@@ -103,25 +104,19 @@ class Task:
                 "runs": [(r.key, r.seed) for r in self.runs]}
 
 
-def _preset_dir() -> Path:
-    from space_ti.scenes import PRESET_DIR
-
-    return PRESET_DIR
-
-
 def preset_names() -> list[str]:
-    return sorted(p.stem for p in _preset_dir().glob("*.toml"))
+    return list(presets("sweep"))
 
 
 def find_preset(name_or_file: str) -> Path:
-    """A path to an existing TOML file, or the name of a preset in `scenes/`."""
+    """A path to an existing TOML file, or the name of a sweep preset in `scenes/`."""
     path = Path(name_or_file)
     if path.suffix == ".toml" or os.sep in name_or_file or path.is_file():
         if not path.is_file():
             raise SpaceError(f"{name_or_file}: no such preset file")
         return path
-    candidate = _preset_dir() / f"{name_or_file}.toml"
-    if not candidate.is_file():
+    candidate = presets("sweep").get(name_or_file)
+    if candidate is None:
         raise SpaceError(f"unknown preset {name_or_file!r} (choose from {', '.join(preset_names())}, "
                          f"or give a .toml file)")
     return candidate

@@ -1,0 +1,32 @@
+"""The one registry of the TOML presets in `scenes/`: sweep presets, and figure scenes (a `[figure]` table).
+
+Found without importing `space_ti.scenes`, which pulls in Taichi, so listing them keeps `--help` fast.
+"""
+
+from __future__ import annotations
+
+import importlib.util
+from pathlib import Path
+
+from space_ti.config import read_toml
+from space_ti.errors import SpaceError
+
+PAPER_PRESETS = ("paper-houseexpo", "paper-kth")  # the sweeps of the paper's Table I
+
+
+def preset_dir() -> Path:
+    return Path(next(iter(importlib.util.find_spec("space_ti.scenes").submodule_search_locations)))
+
+
+def presets(kind: str) -> dict[str, Path]:
+    """{name: path} of the presets of one kind, "sweep" or "figure". A file that does not parse counts as
+    a sweep preset, so that loading it by name reports what is wrong with it."""
+    out = {}
+    for path in sorted(preset_dir().glob("*.toml")):
+        try:
+            figure = "figure" in read_toml(path)
+        except SpaceError:
+            figure = False
+        if figure == (kind == "figure"):
+            out[path.stem] = path
+    return out
