@@ -85,7 +85,7 @@ def row(method, n, map_name, seed, rate, t_cov, ticks=None):
                "wall_contacts": 5, "path_length": 100.0, "path_per_area": 2.0 if method == "space" else 2.1,
                "coverage_curve": [0.0, 0.5, 0.95]}
     task = {"dataset": "Homes", "map_name": map_name, "map_spec": f"{map_name}.json", "map_hash": f"h{map_name}",
-            "method": method, "robots": n, "config": {"max_time": 1500.0}, "runs": [("k", seed)]}
+            "map_scale": 1.0, "scene_hash": f"s{map_name}", "method": method, "robots": n, "config": {"max_time": 1500.0}, "runs": [("k", seed)]}
     result = {"key": f"{method}-{n}-{map_name}-{seed}", "seed": seed, "status": "ok", "metrics": metrics,
               "robot_ticks": 1}
     return result_row(task, "test", result, {"space_ti": "t"})

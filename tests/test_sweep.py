@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import os
 import signal
@@ -11,6 +12,7 @@ import sys
 import time
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from space_ti.errors import SpaceError
@@ -126,10 +128,55 @@ def test_expansion_keys_and_where(tmp_path):
     assert len(keys) == len(set(keys)) == 20
     picked = expand(preset, MAPS, parse_where(["N=16", "method=space", "seed=2,5"]))
     assert [(t.robots, t.method, t.seeds) for t in picked] == [(16, "space", [2, 5])]
-    run = picked[0].runs[0]
-    assert run.key == run_key(picked[0].map_hash, "space", 16, 2, preset.config.to_dict())
+    task, run = picked[0], picked[0].runs[0]
+    assert run.key == run_key(task.map_hash, task.scene_hash, "space", 16, 2, preset.config.to_dict())
     changed = preset.config.replace(w_e=0.5).to_dict()
-    assert run_key(picked[0].map_hash, "space", 16, 2, changed) != run.key
+    assert run_key(task.map_hash, task.scene_hash, "space", 16, 2, changed) != run.key
+    assert len({t.scene_hash for t in tasks if t.robots == 8} | {t.scene_hash for t in tasks if t.robots == 16}) == 2
+
+
+def test_keys_follow_the_processed_scene_not_only_the_map_file(tmp_path, monkeypatch):
+    """Door carving, the start cell and placement are code, not file content: a change to any of them must
+    change every key it touches, although the map file, its hash and the parameters stay the same."""
+    import space_ti.maps as maps
+    import space_ti.scenes as scenes
+    import space_ti.simulation as simulation
+
+    preset = load_preset(str(tiny(tmp_path, "s", methods=("space",), robots=(8,), seeds=1, batch=1)))
+    (base,) = expand(preset, MAPS)
+    real_place, real_finish, real_start = maps.place_robots, maps.procedural_map, simulation.start_point
+
+    def shifted_placement(*args, **kwargs):
+        return real_place(*args, **kwargs) + np.float32(0.01)
+
+    def one_more_wall(*args, **kwargs):
+        plan = real_finish(*args, **kwargs)
+        occ = plan.occ.copy()
+        ys, xs = np.nonzero(occ == 0)
+        occ[ys[0], xs[0]] = 1
+        return dataclasses.replace(plan, occ=occ)
+
+    def other_start(occ, cspace):
+        ys, xs = np.nonzero(cspace)
+        return int(ys[len(ys) // 2]), int(xs[len(xs) // 2])
+
+    for module, name, patch in ((maps, "place_robots", shifted_placement), (scenes, "procedural_map", one_more_wall),
+                                (simulation, "start_point", other_start)):
+        with monkeypatch.context() as m:
+            m.setattr(module, name, patch)
+            (task,) = expand(preset, MAPS)
+        assert task.map_hash == base.map_hash, name
+        assert task.scene_hash != base.scene_hash and task.runs[0].key != base.runs[0].key, name
+
+
+def test_model_fingerprint_covers_map_processing_and_configuration():
+    from space_ti.provenance import _model_files
+
+    names = {f"{f.parent.name}/{f.name}" for f in _model_files()}
+    for needed in ("space_ti/config.py", "space_ti/simulation.py", "space_ti/runtime.py", "maps/layout.py",
+                   "maps/readers.py", "scenes/__init__.py", "kernels/step.py", "methods/alloc.py"):
+        assert needed in names, needed
+    assert not {"space_ti/cli.py", "space_ti/io.py", "space_ti/reference.py"} & names
 
 
 @pytest.mark.skipif(not MAPS.is_dir(), reason=f"real maps not found at {MAPS}")
@@ -288,3 +335,15 @@ def test_dask_executor_matches_local(smoke_db, tmp_path):
     assert set(a) == set(b)
     for key in a:
         assert {m: a[key][m] for m in METRICS} == {m: b[key][m] for m in METRICS}
+
+
+def test_a_worker_refuses_a_task_whose_scene_changed_since_planning(tmp_path):
+    from space_ti.sweep.worker import run_task
+
+    preset = load_preset(str(tiny(tmp_path, "w", methods=("space",), robots=(8,), seeds=1, batch=1)))
+    (task,) = expand(preset, MAPS)
+    stale = dict(task.to_dict(), scene_hash="0" * 64)
+    (result,) = run_task(stale)["results"]
+    assert result["status"] == "failed" and "differs from the one the sweep was planned with" in result["error"]
+    (result,) = run_task(task.to_dict())["results"]
+    assert result["status"] == "ok"

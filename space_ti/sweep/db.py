@@ -17,7 +17,7 @@ import numpy as np
 
 from space_ti.errors import SpaceError
 
-SCHEMA_VERSION = 1
+SCHEMA_VERSION = 2
 
 METRIC_COLUMNS = ("t_cov", "censored", "ticks", "coverage", "contact_rate", "wall_contact_rate", "contacts",
                   "wall_contacts", "path_length", "path_per_area")
@@ -32,6 +32,8 @@ CREATE TABLE IF NOT EXISTS runs (
     map TEXT NOT NULL,
     map_spec TEXT NOT NULL,
     map_hash TEXT NOT NULL,
+    map_scale REAL,
+    scene_hash TEXT,
     method TEXT NOT NULL,
     robots INTEGER NOT NULL,
     seed INTEGER NOT NULL,
@@ -46,8 +48,8 @@ CREATE INDEX IF NOT EXISTS runs_group ON runs (dataset, robots, method);
 PRAGMA user_version = {SCHEMA_VERSION};
 """
 
-_COLUMNS = ("key", "status", "error", "sweep", "dataset", "map", "map_spec", "map_hash", "method", "robots",
-            "seed", "config") + METRIC_COLUMNS + ("coverage_curve", "batch_size", "setup_seconds", "run_seconds",
+_COLUMNS = ("key", "status", "error", "sweep", "dataset", "map", "map_spec", "map_hash", "map_scale", "scene_hash",
+            "method", "robots", "seed", "config") + METRIC_COLUMNS + ("coverage_curve", "batch_size", "setup_seconds", "run_seconds",
                                                   "robot_ticks", "versions")
 
 # A failed run may be replaced by a later attempt; a finished one never is.
@@ -125,12 +127,17 @@ class Store:
             raise SpaceError(f"{self.path}: not a results database ({exc})") from None
         except OSError as exc:
             raise SpaceError(f"{self.path}: cannot create the results database ({exc.strerror})") from None
-        foreign = (tables and "runs" not in tables) or version not in (0, SCHEMA_VERSION)
+        foreign = (tables and "runs" not in tables) or version not in (0, 1, SCHEMA_VERSION)
         if foreign or (not tables and not create):
             raise SpaceError(f"{self.path}: not a space-ti results database")
         if create:
             self.conn.execute("PRAGMA journal_mode = WAL")
             self.conn.execute("PRAGMA synchronous = FULL")
+            if version == 1:
+                # Version 1 rows lack the map scale and scene hash; their keys predate the scene hash, so
+                # a sweep reruns them rather than reusing them.
+                self.conn.execute("ALTER TABLE runs ADD COLUMN map_scale REAL")
+                self.conn.execute("ALTER TABLE runs ADD COLUMN scene_hash TEXT")
             self.conn.executescript(_SCHEMA)
         self.conn.row_factory = sqlite3.Row
 
@@ -171,7 +178,8 @@ def result_row(task: dict, sweep: str, result: dict, versions: dict) -> dict:
     """A database row from a worker's result for one seed of `task`."""
     row = {"key": result["key"], "status": result["status"], "error": result.get("error"), "sweep": sweep,
            "dataset": task["dataset"], "map": task["map_name"], "map_spec": task["map_spec"],
-           "map_hash": task["map_hash"], "method": task["method"], "robots": task["robots"],
+           "map_hash": task["map_hash"], "map_scale": task["map_scale"], "scene_hash": task["scene_hash"],
+           "method": task["method"], "robots": task["robots"],
            "seed": result["seed"], "config": json.dumps(task["config"], sort_keys=True),
            "batch_size": len(task["runs"]), "setup_seconds": result.get("setup_seconds"),
            "run_seconds": result.get("run_seconds"), "robot_ticks": result.get("robot_ticks"),

@@ -21,7 +21,6 @@ Format (every key is checked; an unknown one is an error naming it)::
 
 from __future__ import annotations
 
-import functools
 import glob
 import hashlib
 import json
@@ -31,6 +30,7 @@ from pathlib import Path
 
 from space_ti.config import SimConfig, read_toml
 from space_ti.errors import SpaceError
+from space_ti.provenance import model_fingerprint, planned_scene_hash
 
 MAPS_ENV = "SPACE_TI_MAPS"
 DEFAULT_MAPS_DIR = Path("..") / "shared" / "maps"
@@ -78,6 +78,7 @@ class Task:
     map_scale: float
     map_name: str
     map_hash: str
+    scene_hash: str
     method: str
     robots: int
     config: dict
@@ -99,6 +100,7 @@ class Task:
     def to_dict(self) -> dict:
         return {"dataset": self.dataset, "map_spec": self.map_spec, "map_path": self.map_path,
                 "map_scale": self.map_scale, "map_name": self.map_name, "map_hash": self.map_hash,
+                "scene_hash": self.scene_hash,
                 "method": self.method, "robots": self.robots, "config": self.config,
                 "runs": [(r.key, r.seed) for r in self.runs]}
 
@@ -242,28 +244,11 @@ def resolve_map(spec: str, maps_dir: Path) -> tuple[str | None, int | None]:
     return str(path.resolve()), None
 
 
-@functools.lru_cache(maxsize=1)
-def model_fingerprint() -> str:
-    """A hash of the model's source (kernels, methods, simulation): a stored result is reused only by the
-    code that produced it, even while the package version stays the same during development."""
-    import space_ti
-    import space_ti.kernels
-    import space_ti.methods
-
-    files = sorted(Path(space_ti.kernels.__file__).parent.glob("*.py")) + sorted(
-        Path(space_ti.methods.__file__).parent.glob("*.py")) + [Path(space_ti.__file__).parent / "simulation.py"]
-    h = hashlib.sha256()
-    for f in files:
-        h.update(f.name.encode())
-        h.update(f.read_bytes())
-    return h.hexdigest()[:16]
-
-
-def run_key(map_hash: str, method: str, robots: int, seed: int, config: dict) -> str:
-    """What identifies a result: the map's content, the method, N, the seed, every parameter and the model
-    code."""
-    doc = json.dumps({"map": map_hash, "method": method, "robots": robots, "seed": seed, "config": config,
-                      "model": model_fingerprint()}, sort_keys=True, separators=(",", ":"))
+def run_key(map_hash: str, scene: str, method: str, robots: int, seed: int, config: dict) -> str:
+    """What identifies a result: the map file's content, the scene the run consumes (see
+    `space_ti.provenance`), the method, N, the seed, every parameter and the model code."""
+    doc = json.dumps({"map": map_hash, "scene": scene, "method": method, "robots": robots, "seed": seed,
+                      "config": config, "model": model_fingerprint()}, sort_keys=True, separators=(",", ":"))
     return hashlib.sha256(doc.encode()).hexdigest()
 
 
@@ -308,17 +293,21 @@ def expand(preset: Preset, maps_dir: Path, where: dict[str, set[str]] | None = N
     cfg = preset.config
     config = cfg.to_dict()
     tasks: list[Task] = []
+    layouts: dict = {}
     for spec in map_specs(preset, maps_dir):
         if not _selected(where, "map", spec, Path(spec).stem):
             continue
         path, proc = resolve_map(spec, maps_dir)
         plan = make_plan(path, proc, map_scale=preset.map_scale, cell=cfg.cell_size, door_width=cfg.door_width)
         for n in robots:
+            scene = planned_scene_hash(plan, cfg, n, layouts)
             for method in methods:
-                runs = [Run(run_key(plan.content_hash, method, n, s, config), spec, method, n, s) for s in seeds]
+                runs = [Run(run_key(plan.content_hash, scene, method, n, s, config), spec, method, n, s)
+                        for s in seeds]
                 for i in range(0, len(runs), batch):
                     tasks.append(Task(preset.dataset, spec, path, preset.map_scale if path else 1.0, plan.name,
-                                      plan.content_hash, method, n, config, plan.occ.shape, runs[i:i + batch]))
+                                      plan.content_hash, scene, method, n, config, plan.occ.shape,
+                                      runs[i:i + batch]))
     if not tasks:
         raise SpaceError(f"{preset.source}: --where selects no runs")
     return tasks

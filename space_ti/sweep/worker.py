@@ -63,6 +63,7 @@ def run_task(task: dict) -> dict:
     t0 = time.perf_counter()
     try:
         from space_ti.config import SimConfig
+        from space_ti.provenance import scene_hash
         from space_ti.scenes import Scene, make_plan
         from space_ti.simulation import Simulation
 
@@ -75,6 +76,10 @@ def run_task(task: dict) -> dict:
         seeds = [seed for _, seed in task["runs"]]
         sim = Simulation(Scene(plan, task["method"], task["robots"]), config, seeds=seeds, threads=1)
         new_state = sim.new_state
+        if scene_hash(plan, sim.layout, sim.start_xy) != task["scene_hash"]:
+            sim.close()
+            raise RuntimeError(f"the scene of map {task['map_spec']} (processed grid, ground truth or placement) "
+                               f"differs from the one the sweep was planned with")
         t1 = time.perf_counter()
         try:
             sim.run()
