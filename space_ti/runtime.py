@@ -19,9 +19,13 @@ def init(threads: int | None = None) -> None:
             raise RuntimeError(f"Taichi already runs with {_threads} threads in this process, not {want}")
         return
     # Taichi's CFG passes (store forwarding, dead-store elimination) take two thirds of the fused tick's
-    # compile, 10-20 s a method, and buy under 5 % of tick time (benchmarked: README, start-up).
+    # compile and buy little tick time (docs/performance.md).
+    # fast_math off: with it, LLVM may reassociate and contract float arithmetic wherever the surrounding
+    # code lets it, so a change that keeps every sum and its order (a new loop structure, say) still changed
+    # results. Without it a result depends only on the arithmetic as written, and the golden-results test
+    # (tests/test_golden.py) can tell a refactor from a change of the model.
     ti.init(arch=ti.cpu, cpu_max_num_threads=want, offline_cache=True, log_level=ti.WARN,
-            default_fp=ti.f32, default_ip=ti.i32, random_seed=0, cfg_optimization=False)
+            default_fp=ti.f32, default_ip=ti.i32, random_seed=0, cfg_optimization=False, fast_math=False)
     _threads = want
 
 
