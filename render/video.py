@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 
 from space_ti.errors import SpaceError
-from space_ti.io import atomic_path, check_writable
+from space_ti.io import atomic_path, check_output
 from space_ti.render.frame import FREE, render
 
 SUFFIXES = (".mp4", ".gif")
@@ -16,10 +16,7 @@ SEPARATOR = 6  # white pixels between side-by-side panels
 
 
 def check_video_path(path) -> Path:
-    path = check_writable(path)
-    if path.suffix.lower() not in SUFFIXES:
-        raise SpaceError(f"{path}: videos are written as {' or '.join(SUFFIXES)}")
-    return path
+    return check_output(path, SUFFIXES, "videos")
 
 
 def frame_ticks(total: int, every: int) -> list[int]:
@@ -84,8 +81,11 @@ class VideoWriter:
     def __exit__(self, *exc):
         try:
             self._w.close()
-        finally:
-            return self._atomic.__exit__(*exc)
+        except BaseException as failure:
+            # A writer that fails to close has left a truncated file: it must not be renamed into place.
+            self._atomic.__exit__(type(failure), failure, failure.__traceback__)
+            raise
+        return self._atomic.__exit__(*exc)
 
 
 def write_run_video(plan, methods: list[str], robots: int, seed: int, config, out, fps: float = 30,
@@ -130,6 +130,9 @@ def write_run_video(plan, methods: list[str], robots: int, seed: int, config, ou
                     s.step(n)
                 t += n
                 bar.update(n)
+            # Runs that reached their target before max_time end the video, and its progress, there.
+            bar.total = t
+            bar.refresh()
             bar.close()
         return {"frames": w.frames, "size": w.size, "ticks": t}
     finally:

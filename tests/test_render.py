@@ -208,6 +208,34 @@ def test_video_decodes_with_the_expected_frames(plan, tmp_path):
     reader.close()
 
 
+def test_video_progress_ends_at_its_last_tick_when_the_runs_cover_early(plan, tmp_path, capsys):
+    from space_ti.render.video import write_run_video
+
+    early = CONFIG.replace(coverage_target=0.1)
+    info = write_run_video(plan, ["space"], ROBOTS, 1, early, tmp_path / "early.gif", every=10, panel_width=200)
+    assert 0 < info["ticks"] < early.max_ticks, "the run reached its target before max_time"
+    last = capsys.readouterr().err.split("\r")[-1]
+    assert "100%" in last and f"{info['ticks']}/{info['ticks']}" in last, last
+
+
+def test_video_writer_failing_to_close_leaves_no_video(tmp_path):
+    from space_ti.render.video import VideoWriter
+
+    out = tmp_path / "v.gif"
+
+    with pytest.raises(OSError, match="disk full"):
+        with VideoWriter(out, fps=10) as w:
+            w.add(np.zeros((8, 8, 3), np.uint8))
+            real_close = w._w.close
+
+            def broken_close():
+                w._w.close = real_close  # fails once; the writer's own clean-up may close it later
+                raise OSError("disk full while finishing the file")
+
+            w._w.close = broken_close
+    assert list(tmp_path.iterdir()) == [], "neither the truncated video nor its temporary"
+
+
 # --------------------------------------------------------------------------------------------- CLI
 def cli(capsys, *argv):
     """The CLI in this process, so its simulations reuse the kernels compiled above."""
