@@ -34,6 +34,25 @@ def test_failure_inside_the_write_keeps_the_old_file_and_no_temporary(tmp_path):
     assert sorted(p.name for p in tmp_path.iterdir()) == ["run.json"]
 
 
+
+@pytest.mark.parametrize("umask, mode", [(0o022, 0o644), (0o077, 0o600)])
+def test_result_files_get_the_mode_the_umask_gives_new_files(tmp_path, umask, mode):
+    old = os.umask(umask)
+    try:
+        write_json(tmp_path / "run.json", {"a": 1})
+    finally:
+        os.umask(old)
+    assert (tmp_path / "run.json").stat().st_mode & 0o777 == mode
+
+
+def test_json_results_write_nan_and_infinity_as_null(tmp_path):
+    def refuse(constant):
+        raise ValueError(f"{constant} is not JSON")
+
+    write_json(tmp_path / "run.json", {"contact_rate": float("nan"), "curve": [1.0, float("inf")], "n": (2,)})
+    assert json.loads((tmp_path / "run.json").read_text(), parse_constant=refuse) == {
+        "contact_rate": None, "curve": [1.0, None], "n": [2]}
+
 def test_database_creation_failing_midway_leaves_no_database(tmp_path, monkeypatch):
     # Stands in for a kill between creating the file and creating its tables.
     monkeypatch.setattr(sweep_db, "_SCHEMA", sweep_db._SCHEMA + "\nSELECT no_such_function();")

@@ -265,17 +265,7 @@ def write_report(rows: list[dict], out_dir: Path) -> dict[str, Path]:
     with atomic_path(paths["table1.csv"]) as tmp:
         with open(tmp, "w", newline="", encoding="utf-8") as fh:
             csv.writer(fh).writerows(csv_rows(doc))
-    write_json(paths["results.json"], _json_safe(doc))
+    write_json(paths["results.json"], doc)
     figure(doc, paths["fig1.png"], paths["fig1.pdf"])
     return paths
 
-
-def _json_safe(x):
-    """NaN and infinity become null, so the JSON parses in strict readers too."""
-    if isinstance(x, float) and not math.isfinite(x):
-        return None
-    if isinstance(x, dict):
-        return {k: _json_safe(v) for k, v in x.items()}
-    if isinstance(x, (list, tuple)):
-        return [_json_safe(v) for v in x]
-    return x
