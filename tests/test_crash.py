@@ -8,13 +8,19 @@ SIGKILL at random moments (below); tests/test_sweep.py kills once right after th
 
 from __future__ import annotations
 
+import fcntl
 import json
 import os
+import pty
 import random
+import re
+import select
 import signal
 import sqlite3
+import struct
 import subprocess
 import sys
+import termios
 import time
 
 import pytest
@@ -77,17 +83,41 @@ def test_new_database_appears_with_its_schema_and_stale_partials_go(tmp_path):
     assert sorted(p.name for p in tmp_path.iterdir() if not p.name.endswith(("-wal", "-shm"))) == ["runs.sqlite"]
 
 
+def read_until(fd: int, pattern: bytes, proc) -> bytes:
+    """What the child wrote to the terminal `fd` until `pattern` appeared (or it exited: then fail)."""
+    seen = b""
+    while not re.search(pattern, seen):
+        if not select.select([fd], [], [], 1.0)[0]:
+            assert proc.poll() is None, f"the process exited before printing {pattern!r}: {seen[-500:]!r}"
+            continue
+        try:
+            seen += os.read(fd, 4096)
+        except OSError:  # the terminal closed: the process is gone
+            break
+    assert re.search(pattern, seen), f"no {pattern!r} in {seen[-500:]!r}"
+    return seen
+
+
 def test_sigkill_mid_run_leaves_no_partial_result(tmp_path):
     out, rec = tmp_path / "run.json", tmp_path / "traj.npz"
     out.write_text('{"previous": 1}')
-    # A run that cannot finish within the wait: full coverage with few robots on the default building.
+    # A run that cannot finish early: robots creep at a nanometre per second, so they never see beyond
+    # their first sensing disks and never reach full coverage; the run ends only after 10^7 ticks. It is
+    # killed as soon as its progress bar (shown on a terminal, here one 120 columns wide) has moved.
+    master, slave = pty.openpty()
+    fcntl.ioctl(slave, termios.TIOCSWINSZ, struct.pack("HHHH", 24, 120, 0, 0))
     proc = subprocess.Popen([sys.executable, "-m", "space_ti.cli", "run", "--robots", "4", "--set", "coverage_target=1",
-                             "--set", "max_time=100000", "--out", str(out), "--record", str(rec)],
-                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
-    time.sleep(8)
-    assert proc.poll() is None, "the run ended before it could be killed"
-    os.killpg(proc.pid, signal.SIGKILL)
-    proc.wait()
+                             "--set", "wheel_speed=1e-9", "--set", "max_time=1e6", "--out", str(out),
+                             "--record", str(rec)],
+                            stdout=subprocess.DEVNULL, stderr=slave, start_new_session=True)
+    os.close(slave)
+    try:
+        read_until(master, rb"\| *[1-9][0-9]*/[0-9]+ \[", proc)
+        assert proc.poll() is None, "the run ended before it could be killed"
+    finally:
+        os.killpg(proc.pid, signal.SIGKILL)
+        proc.wait()
+        os.close(master)
     assert out.read_text() == '{"previous": 1}'
     assert not rec.exists()
     assert sorted(p.name for p in tmp_path.iterdir()) == ["run.json"], "a temporary file before any write"
@@ -97,7 +127,7 @@ SWEEP = """
 maps = ["procedural:1"]
 methods = ["space"]
 robots = [16]
-seeds = 16
+seeds = 20
 batch_seeds = 1
 [sim]
 coverage_target = 0.3
@@ -105,40 +135,58 @@ max_time = 120.0
 """
 
 
+def stored(db) -> int:
+    if not db.exists():
+        return 0
+    con = sqlite3.connect(f"file:{db}?mode=ro", uri=True)
+    try:
+        return con.execute("SELECT COUNT(*) FROM runs").fetchone()[0]
+    except sqlite3.OperationalError:  # the schema is not there yet
+        return 0
+    finally:
+        con.close()
+
+
 def test_sweep_database_survives_sigkill_at_random_moments(tmp_path):
-    """Kill a sweep's whole process group at random moments (start-up, compiling, simulating, writing),
-    again and again; after every kill the database is intact and holds each finished run once, and the
-    last rerun completes the sweep."""
+    """Kill a sweep's whole process group at random moments (start-up and compiling, right after a stored
+    run, while simulating or writing the next), again and again; after every kill the database is intact
+    and holds each finished run once, and the last rerun completes the sweep. Each kill follows an event
+    (the sweep's first line, one or two more runs stored), and no kill waits for more than two runs of
+    20, so every kill lands before the sweep could finish, however fast the machine."""
     preset = tmp_path / "kills.toml"
     preset.write_text(SWEEP)
     db = tmp_path / "kills.sqlite"
     cmd = [sys.executable, "-m", "space_ti.cli", "sweep", str(preset), "--db", str(db), "--workers", "1", "--quiet"]
     moments = random.Random(20261214)
-    survived = 0
     for _ in range(5):
-        proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
+        before = stored(db)
+        more = moments.choice([0, 1, 2])
+        proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True,
+                                start_new_session=True)
         try:
-            # A whole sweep takes longer than the longest wait even with every kernel cached (start-up
-            # alone is seconds), so each kill lands: in start-up, compiling, simulating or writing.
-            proc.wait(timeout=moments.uniform(0.5, 4.0))
-        except subprocess.TimeoutExpired:
+            if more == 0:
+                assert proc.stdout.readline().startswith("kills:"), "the sweep's first line"
+            else:
+                while stored(db) < before + more and proc.poll() is None:
+                    time.sleep(0.01)  # polling for the event, not waiting for a moment
+            assert proc.poll() is None, f"the sweep ended before its kill ({stored(db)} runs stored)"
+        finally:
             os.killpg(proc.pid, signal.SIGKILL)
             proc.wait()
-            survived += 1
+            proc.stdout.close()
         if db.exists():
             con = sqlite3.connect(db)
             try:
                 assert con.execute("PRAGMA integrity_check").fetchone()[0] == "ok"
                 keys = [k for (k,) in con.execute("SELECT key FROM runs")]
-                assert len(keys) == len(set(keys)) <= 16
+                assert len(keys) == len(set(keys)) < 20
             finally:
                 con.close()
-    assert survived == 5, f"only {survived} kills landed before the sweep finished"
     done = subprocess.run(cmd, capture_output=True, text=True, timeout=900)
     assert done.returncode == 0, done.stderr
     con = sqlite3.connect(db)
     try:
         assert con.execute("PRAGMA integrity_check").fetchone()[0] == "ok"
-        assert con.execute("SELECT COUNT(*), COUNT(DISTINCT key) FROM runs WHERE status = 'ok'").fetchone() == (16, 16)
+        assert con.execute("SELECT COUNT(*), COUNT(DISTINCT key) FROM runs WHERE status = 'ok'").fetchone() == (20, 20)
     finally:
         con.close()

@@ -60,18 +60,19 @@ def register(sub) -> None:
 
 def sweep_preset(preset_name: str, args, db: str, *, all_maps: bool = False, batch_seeds: int | None = None):
     from space_ti.io import check_writable
-    from space_ti.sweep.preset import expand, load_preset, maps_dir_from, parse_where
+    from space_ti.paths import maps_dir
+    from space_ti.sweep.preset import expand, load_preset, parse_where
     from space_ti.sweep.runner import default_workers, run_sweep
 
     check_writable(db)
     where = parse_where(args.where)
     preset = load_preset(preset_name, quick=args.quick, all_maps=all_maps)
-    tasks = expand(preset, maps_dir_from(args.maps_dir), where, batch_seeds)
+    tasks = expand(preset, maps_dir(args.maps_dir), where, batch_seeds)
     runs = sum(len(t.runs) for t in tasks)
     workers = args.workers or default_workers()
     maps = len({t.map_spec for t in tasks})
     print(f"{preset.name}: {runs} runs ({maps} maps, {len(tasks)} tasks) into {db} with {workers} "
-          f"{args.executor} workers")
+          f"{args.executor} workers", flush=True)
     stats = run_sweep(tasks, db, sweep=preset.name, workers=workers, executor=args.executor,
                       scheduler=args.scheduler, retry_failed=args.retry_failed, quiet=args.quiet)
     print(f"{preset.name}: {stats.done} runs done, {stats.failed} failed, {stats.skipped} already stored; "
