@@ -19,9 +19,10 @@ import tempfile
 import time
 from contextlib import closing
 from dataclasses import replace
-from pathlib import Path
 
-MAPS_DIR = Path(__file__).resolve().parents[2] / "shared" / "maps"
+from space_ti.paths import maps_dir
+
+MAPS_DIR = maps_dir()
 MAPS = {
     "kth-50010539": ("kth/osu_gazebo_worlds/50010539.world", 0.5),
     "houseexpo-0a1b29db": ("houseexpo/0a1b29dba355df2ab02630133187bfab.json", 1.0),

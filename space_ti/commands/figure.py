@@ -7,15 +7,14 @@ have yet: those rows are left out with a note. A method the user names is checke
 
 from __future__ import annotations
 
-import os
 import sys
 import time
 from pathlib import Path
 
 from space_ti.commands.common import add_config_args, add_map_args, config_from, plan_from, positive_int
 from space_ti.errors import SpaceError
+from space_ti.paths import MAPS_ENV, maps_dir
 
-DEFAULT_MAPS = Path(__file__).resolve().parents[3] / "shared" / "maps"
 FIGURE_KEYS = {"kind", "map", "map_scale", "robots", "methods", "ticks", "seed", "panel_width", "width_in"}
 
 
@@ -34,20 +33,6 @@ def presets() -> dict[str, Path]:
         except SpaceError:
             continue  # a broken scene file is reported by whoever uses it, not by every --help
     return out
-
-
-def _ints(text: str, flag: str) -> list[int]:
-    try:
-        return [int(s) for s in text.split(",") if s.strip()]
-    except ValueError:
-        raise SpaceError(f"{flag} {text!r}: expected comma-separated whole numbers") from None
-
-
-def _names(text: str) -> list[str]:
-    names = [s.strip() for s in text.split(",") if s.strip()]
-    if not names:
-        raise SpaceError(f"--methods {text!r}: expected comma-separated method names")
-    return names
 
 
 def _common(q, preset: bool) -> None:
@@ -86,13 +71,6 @@ def preset_methods(listed: list[str]) -> tuple[list[str], list[str]]:
     return [m for m in listed if m in REGISTRY], [m for m in listed if m not in REGISTRY]
 
 
-def maps_dir(arg: str | None) -> Path:
-    d = Path(arg or os.environ.get("SPACE_TI_MAPS") or DEFAULT_MAPS)
-    if not d.is_dir():
-        raise SpaceError(f"map data folder {d} not found (give --maps-dir or set SPACE_TI_MAPS)")
-    return d
-
-
 def resolve_preset(args):
     """The preset's settings, overridden by any the user gave; returns (settings, sim table)."""
     from space_ti.config import read_toml
@@ -111,19 +89,17 @@ def resolve_preset(args):
 
 
 def main(args) -> int:
-    from space_ti.config import SimConfig, load_config, parse_assignments
-    from space_ti.io import check_writable
-    from space_ti.render.trajectories import DISPLAY, check_ticks, panel_images, run_methods, save_grid
+    from space_ti.config import SimConfig, load_config, parse_assignments, parse_list
+    from space_ti.io import check_output
+    from space_ti.render.trajectories import DISPLAY, FIGURE_SUFFIXES, check_ticks, panel_images, run_methods, save_grid
     from space_ti.scenes import make_plan
 
-    check_writable(args.out)
-    if Path(args.out).suffix.lower() not in (".png", ".pdf", ".svg"):
-        raise SpaceError(f"{args.out}: figures are written as .png, .pdf or .svg")
+    check_output(args.out, FIGURE_SUFFIXES, "figures")
     if args.preset is None:
         config = config_from(args)
         plan = plan_from(args, config)
-        methods = _names(args.methods)
-        ticks, robots, seed = _ints(args.ticks, "--ticks"), args.robots, args.seed
+        methods = parse_list(args.methods, "--methods", kind="method names")
+        ticks, robots, seed = parse_list(args.ticks, "--ticks", int, "whole numbers"), args.robots, args.seed
         panel_width, width_in = args.panel_width, args.width_in
     else:
         fig, sim_table = resolve_preset(args)
@@ -131,7 +107,7 @@ def main(args) -> int:
         config = load_config(args.config, parse_assignments(args.set)) if args.config else base.replace(
             **parse_assignments(args.set))
         if args.methods is not None:
-            methods = _names(args.methods)
+            methods = parse_list(args.methods, "--methods", kind="method names")
         else:
             methods, missing = preset_methods(list(fig["methods"]))
             if missing:
@@ -139,12 +115,15 @@ def main(args) -> int:
                       file=sys.stderr)
             if not methods:
                 raise SpaceError(f"{args.preset}: none of its methods exist in this build")
-        ticks = _ints(args.ticks, "--ticks") if args.ticks is not None else [int(t) for t in fig["ticks"]]
+        ticks = parse_list(args.ticks, "--ticks", int, "whole numbers") if args.ticks is not None else [int(t) for t in fig["ticks"]]
         robots = args.robots if args.robots is not None else int(fig["robots"])
         seed = args.seed if args.seed is not None else int(fig["seed"])
         panel_width = args.panel_width if args.panel_width is not None else int(fig.get("panel_width", 640))
         width_in = args.width_in if args.width_in is not None else float(fig.get("width_in", 7.0))
-        path = maps_dir(args.maps_dir) / fig["map"]
+        data = maps_dir(args.maps_dir)
+        if not data.is_dir():
+            raise SpaceError(f"map data folder {data} not found (give --maps-dir or set {MAPS_ENV})")
+        path = data / fig["map"]
         if not path.is_file():
             raise SpaceError(f"{path}: map of preset {args.preset.stem} not found")
         plan = make_plan(path, map_scale=float(fig.get("map_scale", 1.0)), cell=config.cell_size,

@@ -29,11 +29,10 @@ import os
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from space_ti.config import SimConfig, read_toml
+from space_ti.config import SimConfig, parse_list, read_toml
 from space_ti.errors import SpaceError
+from space_ti.paths import MAPS_ENV
 
-MAPS_ENV = "SPACE_TI_MAPS"
-DEFAULT_MAPS_DIR = Path("..") / "shared" / "maps"
 PROCEDURAL = "procedural:"
 
 _TOP_KEYS = {"name", "dataset", "description", "maps", "all_maps", "map_scale", "methods", "robots", "seeds",
@@ -211,11 +210,6 @@ def load_preset(name_or_file: str, *, quick: bool = False, all_maps: bool = Fals
                   description=raw.get("description", ""))
 
 
-def maps_dir_from(arg: str | None) -> Path:
-    """--maps-dir, else $SPACE_TI_MAPS, else ../shared/maps relative to the working directory."""
-    return Path(arg or os.environ.get(MAPS_ENV) or DEFAULT_MAPS_DIR)
-
-
 def map_specs(preset: Preset, maps_dir: Path) -> list[str]:
     """The preset's map entries; under --all, its globs expanded (sorted, so the order is stable)."""
     if not preset.map_globs:
@@ -277,9 +271,7 @@ def parse_where(items: list[str]) -> dict[str, set[str]]:
         if not sep or field_name is None:
             raise SpaceError(f"--where {item!r}: expected N=.., method=.., map=.. or seed=.. "
                              f"(comma-separated values)")
-        vals = {v.strip() for v in values.split(",") if v.strip()}
-        if not vals:
-            raise SpaceError(f"--where {item!r}: no values")
+        vals = set(parse_list(values, f"--where {key.strip()}", kind="values", unique=False))
         out[field_name] = out[field_name] & vals if field_name in out else vals
     return out
 
