@@ -154,6 +154,23 @@ def parse_assignments(items: list[str]) -> dict[str, float]:
     return out
 
 
+
+def parse_list(text: str, flag: str, item=str, kind: str = "names", *, unique: bool = True) -> list:
+    """A comma-separated command-line list, every item converted by `item`. An empty item is a typo, not
+    a default; with `unique`, a repeat is an error too (a seed or method twice would run twice)."""
+    parts = [p.strip() for p in text.split(",")]
+    if not all(parts):
+        raise SpaceError(f"{flag} {text!r}: an empty item (expected comma-separated {kind})")
+    try:
+        values = [item(p) for p in parts]
+    except ValueError:
+        raise SpaceError(f"{flag} {text!r}: expected comma-separated {kind}") from None
+    if unique:
+        repeat = next((v for i, v in enumerate(values) if v in values[:i]), None)
+        if repeat is not None:
+            raise SpaceError(f"{flag} {text!r}: {repeat} is listed twice")
+    return values
+
 def read_toml(path: str | Path) -> dict[str, Any]:
     path = Path(path)
     try:

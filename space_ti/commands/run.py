@@ -2,13 +2,14 @@
 
 from __future__ import annotations
 
+import sys
 import time
 
 import numpy as np
 
 from space_ti.commands.common import add_config_args, add_map_args, config_from, plan_from, positive_int
-from space_ti.errors import SpaceError
-from space_ti.io import atomic_path, check_writable, write_json
+from space_ti.config import parse_list
+from space_ti.io import atomic_path, check_image_output, check_output, write_json
 
 
 def register(sub) -> None:
@@ -26,12 +27,21 @@ def register(sub) -> None:
 
 
 def parse_seeds(args) -> list[int]:
-    if not args.seeds:
+    if args.seeds is None:
         return [args.seed]
-    try:
-        return [int(s) for s in args.seeds.split(",") if s.strip()]
-    except ValueError:
-        raise SpaceError(f"--seeds {args.seeds!r}: expected comma-separated whole numbers") from None
+    return parse_list(args.seeds, "--seeds", int, "whole numbers")
+
+
+def run_with_progress(sim, label: str, check_every: int = 100) -> None:
+    """`Simulation.run`, with a progress bar on stderr when someone watches it there (a terminal)."""
+    from tqdm import tqdm
+
+    with tqdm(total=sim.max_ticks, unit="tick", desc=label, file=sys.stderr, disable=not sys.stderr.isatty(),
+              leave=False) as bar:
+        while sim.ticks_done < sim.max_ticks and not sim.finished():
+            before = sim.ticks_done
+            sim.step(check_every)
+            bar.update(sim.ticks_done - before)
 
 
 def result_document(sim, plan, env: int, wall_seconds: float) -> dict:
@@ -56,9 +66,12 @@ def main(args) -> int:
     from space_ti.scenes import Scene
     from space_ti.simulation import Simulation
 
-    for target in (args.out, args.record, args.snapshot):
-        if target:
-            check_writable(target)
+    if args.out:
+        check_output(args.out, (".json",), "results")
+    if args.record:
+        check_output(args.record, (".npz",), "trajectories")
+    if args.snapshot:
+        check_image_output(args.snapshot)
     config = config_from(args)
     seeds = parse_seeds(args)
     plan = plan_from(args, config)
@@ -66,7 +79,7 @@ def main(args) -> int:
     t0 = time.perf_counter()
     sim = Simulation(scene, config, seeds=seeds, record=bool(args.record), threads=args.threads)
     t1 = time.perf_counter()
-    sim.run()
+    run_with_progress(sim, plan.name)
     t2 = time.perf_counter()
     ticks = sim.ticks_done
     rate = ticks * args.robots * len(seeds) / max(t2 - t1, 1e-9)

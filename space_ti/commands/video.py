@@ -5,7 +5,7 @@ from __future__ import annotations
 import time
 
 from space_ti.commands.common import add_config_args, add_map_args, config_from, plan_from, positive_int
-from space_ti.errors import SpaceError
+from space_ti.config import parse_list
 
 
 def register(sub) -> None:
@@ -28,20 +28,13 @@ def register(sub) -> None:
     p.set_defaults(func=main)
 
 
-def parse_methods(text: str) -> list[str]:
-    names = [m.strip() for m in text.split(",") if m.strip()]
-    if not names:
-        raise SpaceError(f"--methods {text!r}: expected comma-separated method names")
-    return names
-
-
 def main(args) -> int:
     from space_ti.render.video import check_video_path, write_run_video
 
     check_video_path(args.out)
     config = config_from(args)
     plan = plan_from(args, config)
-    methods = parse_methods(args.methods) if args.methods else [args.method]
+    methods = parse_list(args.methods, "--methods", kind="method names") if args.methods else [args.method]
     t0 = time.perf_counter()
     info = write_run_video(plan, methods, args.robots, args.seed, config, args.out, fps=args.fps,
                            every=args.every, ticks=args.ticks, overlay=args.overlay, panel_width=args.width,
