@@ -15,12 +15,12 @@ from space_ti.errors import SpaceError
 
 from . import readers
 from .layout import (carve_doors, cspace_mask, describe, finish, geodesic_steps, place_robots, reachable_mask,
-                     remove_exterior, render_map_png, start_point)
+                     remove_exterior, render_map_image, start_point)
 from .plan import MAX_CELLS, FloorPlan, check_positive, grid_shape
 from .procedural import build as _build_procedural
 
 __all__ = ["FloorPlan", "MAX_CELLS", "load_map", "procedural_map", "cspace_mask", "start_point", "reachable_mask",
-           "place_robots", "describe", "render_map_png", "remove_exterior", "carve_doors", "geodesic_steps"]
+           "place_robots", "describe", "render_map_image", "remove_exterior", "carve_doors", "geodesic_steps"]
 
 SUFFIXES = (".json", ".world", ".yaml", ".yml", ".xml")
 
@@ -31,13 +31,15 @@ def load_map(path, cell: float = 0.1, scale: float = 1.0, door_width: float = 0.
     cell = check_positive(label, "cell", cell)
     scale = check_positive(label, "scale", scale)
     door_width = check_positive(label, "door_width", door_width)
+    if path.is_dir():
+        raise SpaceError(f"{path}: is a directory, not a map file")
     suffix = path.suffix.lower()
     if suffix not in SUFFIXES:
         raise SpaceError(f"{label}: unknown map format {path.suffix!r} (expected one of {', '.join(SUFFIXES)})")
     try:
         data = path.read_bytes()
     except (OSError, ValueError) as e:
-        raise SpaceError(f"{label}: cannot read map file ({e.strerror or type(e).__name__})") from None
+        raise SpaceError(f"{path}: cannot read map file ({e.strerror or type(e).__name__})") from None
     if suffix == ".json":
         raw = readers.read_houseexpo(label, data, cell, scale)
     elif suffix == ".world":
@@ -62,6 +64,8 @@ def procedural_map(seed: int = 1, width: float = 24.0, height: float = 16.0, roo
     height = check_positive(label, "height", height)
     cell = check_positive(label, "cell", cell)
     door_width = check_positive(label, "door_width", door_width)
+    if isinstance(seed, bool) or int(seed) != seed or seed < 0:
+        raise SpaceError(f"{label}: seed must be a non-negative whole number, got {seed!r}")
     if int(rooms) != rooms or rooms < 1:
         raise SpaceError(f"{label}: rooms must be a positive integer, got {rooms!r}")
     grid_shape(label, width, height, cell, 1)

@@ -3,14 +3,13 @@
 from __future__ import annotations
 
 import math
-import os
-from pathlib import Path
 
 import cv2
 import numpy as np
 
 from space_ti.config import SimConfig
 from space_ti.errors import SpaceError
+from space_ti.io import atomic_path, check_image_output
 
 MIN_ROOM_M2 = 1.0           # isolated free space smaller than this is a drawing artefact, not a room
 
@@ -230,7 +229,7 @@ def describe(plan, radius: float = SimConfig.robot_radius) -> dict:
     }
 
 
-def render_map_png(plan, path, scale_px: int = 4, radius: float = SimConfig.robot_radius) -> None:
+def render_map_image(plan, path, scale_px: int = 4, radius: float = SimConfig.robot_radius) -> None:
     occ = plan.occ
     cs = cspace_mask(occ, plan.cell, radius)
     start = start_point(occ, cs)
@@ -242,10 +241,6 @@ def render_map_png(plan, path, scale_px: int = 4, radius: float = SimConfig.robo
     c = (int((start[1] + 0.5) * scale_px), int((start[0] + 0.5) * scale_px))
     cv2.circle(img, c, max(3, 2 * scale_px), (0, 0, 220), -1)
     img = img[::-1]                                   # grid row 0 is the smallest y; image row 0 is the top
-    ok, buf = cv2.imencode(".png", np.ascontiguousarray(img))
-    if not ok:
-        raise SpaceError(f"{path}: could not encode the map image")
-    path = Path(path)
-    tmp = path.with_name(path.name + f".tmp{os.getpid()}")
-    tmp.write_bytes(buf.tobytes())
-    os.replace(tmp, path)
+    with atomic_path(check_image_output(path)) as tmp:
+        if not cv2.imwrite(str(tmp), np.ascontiguousarray(img)):
+            raise SpaceError(f"{path}: could not encode the map image")

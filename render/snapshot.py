@@ -4,13 +4,13 @@ from __future__ import annotations
 
 import cv2
 
-from space_ti.io import atomic_path
+from space_ti.io import atomic_path, check_image_output
 from space_ti.render.frame import render
 
 
 def write_image(img, path) -> None:
     """An RGB image to PNG/JPEG/... atomically (OpenCV wants BGR)."""
-    with atomic_path(path) as tmp:
+    with atomic_path(check_image_output(path)) as tmp:
         if not cv2.imwrite(str(tmp), cv2.cvtColor(img, cv2.COLOR_RGB2BGR)):
             raise OSError(f"could not encode {path}")
 

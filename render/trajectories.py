@@ -10,17 +10,17 @@ from __future__ import annotations
 
 import sys
 from dataclasses import dataclass
-from pathlib import Path
 
 import numpy as np
 
 from space_ti.errors import SpaceError
-from space_ti.io import atomic_path
+from space_ti.io import atomic_path, check_output
 from space_ti.render.frame import FREE, TEXT, Picture, compose, length_label, nice_length
 from space_ti.render.trails import add_paths
 
 MIN_PER_PASS, MAX_PER_PASS = 0.03, 0.4
 
+FIGURE_SUFFIXES = (".png", ".pdf", ".svg")
 # How the paper names the methods in its figures.
 DISPLAY = {"frontier": "Frontier", "mmpf": "MMPF", "alloc": "Alloc", "lane": "Flow", "flow": "Flow",
            "random": "Random", "space": "SPACE"}
@@ -149,10 +149,8 @@ def save_grid(panels: list[list[np.ndarray]], row_labels: list[str], col_labels:
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
 
-    path = Path(path)
+    path = check_output(path, FIGURE_SUFFIXES, "figures")
     fmt = path.suffix.lower().lstrip(".")
-    if fmt not in ("png", "pdf", "svg"):
-        raise SpaceError(f"{path}: figures are written as .png, .pdf or .svg")
     rows, cols = len(panels), len(panels[0])
     ph, pw = panels[0][0].shape[:2]
     if any(p.shape[:2] != (ph, pw) for row in panels for p in row):

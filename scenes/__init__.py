@@ -7,7 +7,6 @@ from pathlib import Path
 
 from space_ti.errors import SpaceError
 from space_ti.maps import FloorPlan, load_map, procedural_map
-from space_ti.methods import method_class
 
 PRESET_DIR = Path(__file__).resolve().parent
 
@@ -19,6 +18,9 @@ class Scene:
     robots: int = 128
 
     def __post_init__(self):
+        # The methods bring Taichi (a second and 250 MB to start); a map alone does not need it.
+        from space_ti.methods import method_class
+
         method_class(self.method)
         if isinstance(self.robots, bool) or not isinstance(self.robots, int) or self.robots <= 0:
             raise SpaceError(f"robots: need a positive whole number, got {self.robots!r}")

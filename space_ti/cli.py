@@ -8,9 +8,14 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import os
 import sys
 
-from space_ti.errors import SpaceError
+# Stdout is the command's own output (`space-ti maps info F | ...`): Taichi's banner, printed when it is
+# first imported, stays out of it unless the user asks for it.
+os.environ.setdefault("ENABLE_TAICHI_HEADER_PRINT", "0")
+
+from space_ti.errors import SpaceError  # noqa: E402
 
 COMMANDS = ["run", "maps", "methods", "params", "sweep", "report", "reproduce", "figure", "video", "live", "bench"]
 
@@ -32,8 +37,6 @@ def build_parser() -> argparse.ArgumentParser:
     for name in COMMANDS:
         importlib.import_module(f"space_ti.commands.{name}").register(sub)
     return parser
-
-
 
 
 def main(argv: list[str] | None = None) -> int:

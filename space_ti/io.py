@@ -30,7 +30,8 @@ def check_output(path: str | Path, suffixes: tuple[str, ...], what: str) -> Path
     """Fail before any work if `path` cannot be written or its writer does not make files of its suffix."""
     path = check_writable(path)
     if path.suffix.lower() not in suffixes:
-        raise SpaceError(f"{path}: {what} are written as {' or '.join(suffixes)}")
+        listed = ", ".join(suffixes[:-1]) + " or " + suffixes[-1] if len(suffixes) > 1 else suffixes[0]
+        raise SpaceError(f"{path}: {what} are written as {listed}")
     return path
 
 

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import contextlib
+import io
 import os
 
 _threads: int | None = None
@@ -20,8 +22,10 @@ def init(threads: int | None = None) -> None:
         return
     # Taichi's CFG passes (store forwarding, dead-store elimination) take two thirds of the fused tick's
     # compile, 10-20 s a method, and buy under 5 % of tick time (benchmarked: README, start-up).
-    ti.init(arch=ti.cpu, cpu_max_num_threads=want, offline_cache=True, log_level=ti.WARN,
-            default_fp=ti.f32, default_ip=ti.i32, random_seed=0, cfg_optimization=False)
+    # ti.init prints the arch it starts on to stdout, which is a command's own output; it is always the CPU.
+    with contextlib.redirect_stdout(io.StringIO()):
+        ti.init(arch=ti.cpu, cpu_max_num_threads=want, offline_cache=True, log_level=ti.WARN,
+                default_fp=ti.f32, default_ip=ti.i32, random_seed=0, cfg_optimization=False)
     _threads = want
 
 

@@ -1,6 +1,32 @@
-"""Shared pytest set-up: the `slow` marker, for runs of minutes that a quick check skips."""
+"""Shared pytest set-up: the `slow` marker, for runs of minutes that a quick check skips, and a way to run
+the CLI in its own process and learn whether it imported or started Taichi."""
+
+import sys
 
 import pytest
+
+# Runs `space-ti ARGS...` like the console script; at exit it adds a line to stdout saying how far
+# Taichi got, which the banner no longer tells (stdout is kept for the command's own output).
+PROBE = """
+import atexit, sys
+
+def report():
+    runtime = sys.modules.get("space_ti.runtime")
+    started = runtime is not None and runtime.threads() is not None
+    imported = "taichi" in sys.modules
+    print("probe: taichi " + ("started" if started else "imported" if imported else "absent"), flush=True)
+
+atexit.register(report)
+sys.argv[0] = "space-ti"
+from space_ti.cli import main
+sys.exit(main(sys.argv[1:]))
+"""
+
+
+@pytest.fixture(scope="session")
+def cli_probe() -> list[str]:
+    """The command line that runs `space-ti` with the Taichi probe; append the arguments."""
+    return [sys.executable, "-c", PROBE]
 
 
 def pytest_addoption(parser):

@@ -71,7 +71,12 @@ CASES = [
          {"floor.world": '<?xml version="1.0"?><sdf version="1.6"><world name="w"><model name="m">'}),
     Case("malformed-kth-xml", run_args("floor.xml"), ["floor.xml", "malformed XML"],
          {"floor.xml": '<floor><Scale RealDistance="1" PixelDistance="10"/><linesegment x1="0"'}),
-    Case("missing-map-file", run_args("absent.json"), ["absent.json", "cannot read"]),
+    Case("missing-map-file", run_args("absent.json"), ["{d}/absent.json", "cannot read"]),
+    Case("map-is-a-folder", ["run", "--map", "{d}", "--out", "{d}/out.json"], ["{d}: is a directory, not a map file"]),
+    Case("negative-procedural-seed", ["run", "--procedural", "-1", "--out", "{d}/out.json"],
+         ["procedural map", "non-negative", "-1"]),
+    Case("negative-procedural-seed-video", ["video", "--procedural", "-1", "-o", "{d}/out.mp4"],
+         ["procedural map", "non-negative", "-1"], out="out.mp4"),
     Case("unknown-map-format", run_args("plan.txt"), ["plan.txt", "unknown map format"], {"plan.txt": ROOM}),
     Case("huge-map", run_args("campus.json"), ["campus.json", "cells", "over the limit"],
          {"campus.json": json.dumps({"verts": [[0, 0], [10000, 0], [10000, 10000], [0, 10000]]})}),
@@ -96,6 +101,15 @@ CASES = [
          ["--robots", "must be positive"], {"room.json": ROOM}),
     Case("zero-threads", run_args("room.json", "--threads", "0"), ["--threads", "must be positive"], {"room.json": ROOM}),
     Case("bad-seed-list", run_args("room.json", "--seeds", "1,x"), ["--seeds", "whole numbers"], {"room.json": ROOM}),
+    Case("empty-seed-list", run_args("room.json", "--seeds", ""), ["--seeds", "an empty item"], {"room.json": ROOM}),
+    Case("seed-list-trailing-comma", run_args("room.json", "--seeds", "1,2,"), ["--seeds", "an empty item"],
+         {"room.json": ROOM}),
+    Case("seed-listed-twice", run_args("room.json", "--seeds", "1,1"), ["--seeds", "1 is listed twice"],
+         {"room.json": ROOM}),
+    Case("method-listed-twice", ["video", "--methods", "space,space", "-o", "{d}/out.mp4"],
+         ["--methods", "space is listed twice"], out="out.mp4"),
+    Case("empty-method-item", ["figure", "trajectories", "--methods", "space,,frontier", "-o", "{d}/out.png"],
+         ["--methods", "an empty item"], out="out.png"),
     Case("unknown-method", run_args("room.json", "--method", "bogus"), ["unknown method 'bogus'"], {"room.json": ROOM}),
     Case("unknown-set-key", run_args("room.json", "--set", "bogus=1"), ["bogus", "unknown configuration key"],
          {"room.json": ROOM}),
@@ -109,32 +123,52 @@ CASES = [
          ["nowhere/out.json", "does not exist"], {"room.json": ROOM}, out="nowhere/out.json"),
     Case("out-is-a-folder", ["run", "--map", "{d}/room.json", "--record", "{d}"], ["is a directory"],
          {"room.json": ROOM}, out=None),
+    # Output suffixes, checked against what each writer makes, before any work.
+    *[Case(f"snapshot-{name or 'no-suffix'}", run_args("room.json", "--snapshot", f"{{d}}/end{suffix}"),
+           [f"end{suffix}", "OpenCV cannot write images"], {"room.json": ROOM})
+      for name, suffix in (("pdf", ".pdf"), ("svg", ".svg"), ("bmpx", ".bmpx"), ("", ""))],
+    Case("out-not-json", ["run", "--map", "{d}/room.json", "--out", "{d}/out.txt"],
+         ["out.txt", "results are written as .json"], {"room.json": ROOM}, out="out.txt"),
+    Case("record-not-npz", run_args("room.json", "--record", "{d}/traj.json"),
+         ["traj.json", "trajectories are written as .npz"], {"room.json": ROOM}),
+    Case("maps-show-bmpx", ["maps", "show", "--procedural", "1", "-o", "{d}/map.bmpx"],
+         ["map.bmpx", "OpenCV cannot write images"], out="map.bmpx"),
+    Case("figure-jpg", ["figure", "trajectories", "-o", "{d}/fig.jpg"],
+         ["fig.jpg", "figures are written as .png, .pdf or .svg"], out="fig.jpg"),
+    Case("video-avi", ["video", "-o", "{d}/run.avi"], ["run.avi", "videos are written as .mp4 or .gif"],
+         out="run.avi"),
+    Case("bench-json-txt", ["bench", "--json", "{d}/bench.txt"], ["bench.txt", "written as .json"],
+         out="bench.txt"),
+    Case("live-screenshot-jpg", ["live", "--frames", "1", "--screenshot", "{d}/shot.jpg"],
+         ["shot.jpg", "screenshots are written as .png"], out="shot.jpg"),
     Case("maps-show-broken", ["maps", "show", "{d}/home.json", "-o", "{d}/out.png"], ["home.json", "not valid JSON"],
          {"home.json": "{"}, out="out.png"),
 ]
 if importlib.util.find_spec("space_ti.commands.sweep") is not None:
     CASES.append(Case("unknown-preset", ["sweep", "no-such-preset", "--db", "{d}/out.sqlite"], ["no-such-preset"],
                       out="out.sqlite"))
+    CASES.append(Case("where-empty-value", ["sweep", "smoke", "--where", "N=16,,32", "--db", "{d}/out.sqlite"],
+                      ["--where N", "an empty item"], out="out.sqlite"))
 
 
 def limit_memory():
     resource.setrlimit(resource.RLIMIT_AS, (ADDRESS_SPACE_LIMIT, ADDRESS_SPACE_LIMIT))
 
 
-def launch(case: Case, folder: Path) -> subprocess.CompletedProcess:
+def launch(cli: list[str], case: Case, folder: Path) -> subprocess.CompletedProcess:
     folder.mkdir()
     for name, content in case.files.items():
         (folder / name).write_bytes(content if isinstance(content, bytes) else content.encode())
     args = [a.replace("{d}", str(folder)) for a in case.args]
-    return subprocess.run([sys.executable, "-m", "space_ti.cli", *args], capture_output=True, text=True,
-                          timeout=300, preexec_fn=limit_memory, env={**os.environ, "PYTHONWARNINGS": "ignore"})
+    return subprocess.run([*cli, *args], capture_output=True, text=True, preexec_fn=limit_memory,
+                          env={**os.environ, "PYTHONWARNINGS": "ignore"})
 
 
 @pytest.fixture(scope="module")
-def results(tmp_path_factory):
+def results(tmp_path_factory, cli_probe):
     root = tmp_path_factory.mktemp("bad")
     with ThreadPoolExecutor(max_workers=4) as pool:
-        futures = {c.id: pool.submit(launch, c, root / c.id) for c in CASES}
+        futures = {c.id: pool.submit(launch, cli_probe, c, root / c.id) for c in CASES}
         return {cid: (f.result(), root / cid) for cid, f in futures.items()}
 
 
@@ -147,9 +181,10 @@ def test_bad_input_is_one_clear_line(results, case):
     assert len(lines) == 1, proc.stderr
     assert lines[0].startswith("space-ti: error: ")
     for text in case.says:
-        assert text in lines[0]
+        assert text.replace("{d}", str(folder)) in lines[0]
     if case.out is not None:
         assert not (folder / case.out).exists()
     assert sorted(p.name for p in folder.iterdir()) == sorted(case.files), "a stray output or temporary file"
+    assert "probe: taichi" in proc.stdout, "the probe reports how far Taichi got"
     if not case.initialises_taichi:
-        assert "Starting on arch" not in proc.stdout, "refused only after the Taichi JIT was set up"
+        assert "probe: taichi started" not in proc.stdout, "refused only after the Taichi JIT was set up"

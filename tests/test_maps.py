@@ -14,7 +14,7 @@ from hypothesis import strategies as st
 
 from space_ti.errors import SpaceError
 from space_ti.maps import (cspace_mask, describe, load_map, place_robots, procedural_map, reachable_mask,
-                           render_map_png, start_point)
+                           render_map_image, start_point)
 from space_ti.maps import readers
 
 MAPS = Path(os.environ.get("SPACE_TI_MAPS", Path(__file__).resolve().parents[2] / "shared" / "maps"))
@@ -441,7 +441,7 @@ def test_describe_and_render(tmp_path):
     assert d["cells"] == [p.occ.shape[1], p.occ.shape[0]]
     assert 0 < d["reachable_m2"] <= d["free_m2"] < p.width_m * p.height_m
     out = tmp_path / "m.png"
-    render_map_png(p, out, scale_px=2)
+    render_map_image(p, out, scale_px=2)
     img = cv2.imread(str(out))
     assert img.shape[:2] == (p.occ.shape[0] * 2, p.occ.shape[1] * 2)
     assert list(tmp_path.iterdir()) == [out]

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from space_ti.errors import SpaceError
-from space_ti.io import check_writable, write_json
+from space_ti.io import check_output, write_json
 
 
 def register(sub) -> None:
@@ -20,7 +20,7 @@ def main(args) -> int:
     from space_ti.sweep.preset import load_preset, map_specs
 
     if args.json:
-        check_writable(args.json)
+        check_output(args.json, (".json",), "benchmark figures")
     needed = [rel for rel, _ in bench.MAPS.values()]
     needed += [spec for name in bench.PAPER_PRESETS for spec in map_specs(load_preset(name), bench.MAPS_DIR)]
     missing = [rel for rel in needed if not (bench.MAPS_DIR / rel).is_file()]

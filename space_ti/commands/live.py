@@ -29,13 +29,13 @@ def register(sub) -> None:
 
 
 def main(args) -> int:
-    from space_ti.io import check_writable
+    from space_ti.io import check_output
     from space_ti.methods import method_names
     from space_ti.render.frame import check_overlay
     from space_ti.render.live import LiveApp, parse_script, slider_specs
 
     if args.screenshot:
-        check_writable(args.screenshot)
+        check_output(args.screenshot, (".png",), "screenshots")
     config = config_from(args)
     script = parse_script(args.script, [s[0] for s in slider_specs(config)])
     plan = plan_from(args, config)

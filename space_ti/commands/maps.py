@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from space_ti.commands.common import add_map_args
 from space_ti.config import SimConfig
-from space_ti.io import check_writable
+from space_ti.io import check_image_output
 
 
 def register(sub) -> None:
@@ -21,11 +21,11 @@ def register(sub) -> None:
 
 
 def main(args) -> int:
-    from space_ti.maps import describe, render_map_png
+    from space_ti.maps import describe, render_map_image
     from space_ti.scenes import make_plan
 
     if args.maps_command == "show":
-        check_writable(args.out)
+        check_image_output(args.out)
     config = SimConfig(cell_size=args.cell)
     path = args.file or args.map
     plan = make_plan(path, args.procedural if path is None else None, map_scale=args.map_scale,
@@ -34,6 +34,6 @@ def main(args) -> int:
         for key, value in describe(plan, config.robot_radius).items():
             print(f"{key}: {value}")
     else:
-        render_map_png(plan, args.out, radius=config.robot_radius)
+        render_map_image(plan, args.out, radius=config.robot_radius)
         print(f"wrote {args.out}")
     return 0
