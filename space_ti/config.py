@@ -78,7 +78,8 @@ class SimConfig:
             below = value <= lo if m["lo_open"] else value < lo
             if (lo is not None and below) or (hi is not None and value > hi):
                 left = "(" if m["lo_open"] else "["
-                raise SpaceError(f"parameter {f.name}: {value} is outside {left}{lo}, {hi}] {m['unit']}")
+                unit = "" if m["unit"] == "1" else f" {m['unit']}"  # "1" marks a pure number
+                raise SpaceError(f"parameter {f.name}: {value} is outside {left}{lo}, {hi}]{unit}")
             if m["whole"] and value != int(value):
                 raise SpaceError(f"parameter {f.name}: must be a whole number, got {value}")
             object.__setattr__(self, f.name, value)

@@ -40,3 +40,26 @@ def test_toml_and_overrides(tmp_path):
         load_config(f)
     with pytest.raises(SpaceError, match="expected key=value"):
         parse_assignments(["w_e"])
+
+
+def test_a_pure_number_out_of_range_names_no_unit_and_a_length_does():
+    with pytest.raises(SpaceError) as pure:
+        SimConfig(w_n=-1.0)
+    assert str(pure.value) == "parameter w_n: -1.0 is outside [0.0, 100.0]"
+    with pytest.raises(SpaceError) as length:
+        SimConfig(d_n=20.0)
+    assert str(length.value) == "parameter d_n: 20.0 is outside (0.0, 10.0] m"
+
+
+def test_params_is_a_table_with_a_header_and_aligned_columns(capsys):
+    from space_ti.cli import main
+
+    assert main(["params"]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    assert lines[0].split()[:4] == ["parameter", "default", "unit", "live"]
+    assert len(lines) == len(describe()) + 1
+    meaning = lines[0].index("meaning")
+    docs = {name: doc for name, _, _, doc in describe()}
+    assert all(line[meaning:] == docs[line.split()[0]] for line in lines[1:]), "every meaning in one column"
+    hot = [line.split()[0] for line in lines[1:] if line[lines[0].index("live"):].startswith("yes")]
+    assert "w_e" in hot and "robot_radius" not in hot

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import os
+import subprocess
 from pathlib import Path
 
 import cv2
@@ -465,3 +466,11 @@ def test_fuzz_any_bytes(tmp_path, suffix):
             assert "\n" not in str(e)
 
     run()
+
+
+def test_maps_info_prints_only_the_description_and_needs_no_taichi(cli_probe):
+    proc = subprocess.run([*cli_probe, "maps", "info", "--procedural", "2"], capture_output=True, text=True)
+    assert proc.returncode == 0, proc.stderr
+    lines = proc.stdout.splitlines()
+    assert lines[0] == "name: procedural-s2", "the description comes first: no Taichi banner"
+    assert lines[-1] == "probe: taichi absent", "describing a map does not import Taichi"

@@ -136,7 +136,8 @@ def test_cli_run_writes_results(tmp_path):
                            "--set", "max_time=30", "--out", str(out), "--snapshot", str(snap)],
                           capture_output=True, text=True, timeout=300)
     assert proc.returncode == 0, proc.stderr
-    line = proc.stdout.strip().splitlines()[-1]
+    (line,) = proc.stdout.splitlines()  # stdout is the result alone: no Taichi banner
+    assert line.startswith("procedural-s1 space ")
     assert "T_cov=" in line and "contact rate=" in line and "robot-ticks/s" in line
     doc = json.loads(out.read_text())
     assert doc["config"]["max_time"] == 30.0 and doc["robots"] == ROBOTS and doc["method"] == "space"

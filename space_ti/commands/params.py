@@ -2,6 +2,8 @@
 
 from space_ti.config import describe, hot_names
 
+HEADER = ("parameter", "default", "unit", "live", "meaning and why this default")
+
 
 def register(sub) -> None:
     p = sub.add_parser("params", help="list every parameter with its default and unit")
@@ -10,6 +12,9 @@ def register(sub) -> None:
 
 def main(args) -> int:
     hot = set(hot_names())
-    for name, default, unit, doc in describe():
-        print(f"{name:18s} {default:<8g} {unit:7s} {'live ' if name in hot else '     '}{doc}")
+    rows = [HEADER] + [(name, f"{default:g}", unit, "yes" if name in hot else "", doc)
+                       for name, default, unit, doc in describe()]
+    widths = [max(len(row[i]) for row in rows) for i in range(len(HEADER) - 1)]
+    for row in rows:
+        print("  ".join(cell.ljust(w) for cell, w in zip(row, widths)) + "  " + row[-1])
     return 0
