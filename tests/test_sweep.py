@@ -205,7 +205,9 @@ def test_smoke_sweep_stores_every_run_once_and_resumes(smoke_db):
         assert len(curve) == r["ticks"] + 1 and curve[-1] == pytest.approx(r["coverage"], abs=1e-6)
         assert r["coverage"] >= 0.3 and not r["censored"]
     again = cli("sweep", "smoke", "--db", smoke_db, "--workers", "2")
-    assert again.returncode == 0 and "0 runs done, 0 failed, 4 already stored" in again.stdout
+    assert again.returncode == 0 and "0 runs done, 0 failed, 4 already stored; nothing left to run" in again.stdout
+    assert "runs/min" not in again.stdout, "no statistics of nothing"
+    assert "4 runs (1 map, " in again.stdout
     assert rows(smoke_db) == got
 
 

@@ -62,6 +62,7 @@ def sweep_preset(preset_name: str, args, db: str, *, all_maps: bool = False, bat
     from space_ti.io import check_writable
     from space_ti.paths import maps_dir
     from space_ti.sweep.preset import expand, load_preset, parse_where
+    from space_ti.sweep.report import counted
     from space_ti.sweep.runner import default_workers, run_sweep
 
     check_writable(db)
@@ -71,12 +72,15 @@ def sweep_preset(preset_name: str, args, db: str, *, all_maps: bool = False, bat
     runs = sum(len(t.runs) for t in tasks)
     workers = args.workers or default_workers()
     maps = len({t.map_spec for t in tasks})
-    print(f"{preset.name}: {runs} runs ({maps} maps, {len(tasks)} tasks) into {db} with {workers} "
-          f"{args.executor} workers", flush=True)
+    print(f"{preset.name}: {counted(runs, 'run')} ({counted(maps, 'map')}, {counted(len(tasks), 'task')}) into "
+          f"{db} with {counted(workers, args.executor + ' worker')}", flush=True)
     stats = run_sweep(tasks, db, sweep=preset.name, workers=workers, executor=args.executor,
                       scheduler=args.scheduler, retry_failed=args.retry_failed, quiet=args.quiet)
-    print(f"{preset.name}: {stats.done} runs done, {stats.failed} failed, {stats.skipped} already stored; "
-          f"{stats.seconds:.0f} s, {stats.runs_per_minute:.1f} runs/min, "
+    summary = f"{preset.name}: {stats.done} runs done, {stats.failed} failed, {stats.skipped} already stored"
+    if stats.done + stats.failed == 0:
+        print(f"{summary}; nothing left to run")
+        return stats
+    print(f"{summary}; {stats.seconds:.0f} s, {stats.runs_per_minute:.1f} runs/min, "
           f"{stats.robot_ticks_per_second:,.0f} robot-ticks/s overall, "
           f"{stats.sim_robot_ticks_per_second:,.0f} per worker while stepping "
           f"(set-up and kernel compiles {stats.setup_seconds:.0f} s, {stats.states_built} of {stats.tasks} tasks "

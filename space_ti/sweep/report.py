@@ -152,7 +152,7 @@ def markdown(doc: dict) -> str:
     lines = ["# Table I: contact rate and SPACE's efficiency and safety", ""]
     for ds in doc["datasets"]:
         methods = ds["methods"]
-        lines += [f"## {ds['dataset']}: {len(ds['maps'])} maps, {len(ds['seeds'])} seeds", ""]
+        lines += [f"## {ds['dataset']}: {counted(len(ds['maps']), 'map')}, {counted(len(ds['seeds']), 'seed')}", ""]
         if ds["configurations"] > 1:
             # A database can hold sweeps of several parameter sets; averaging across them would mislead.
             lines += [f"**Warning: these runs mix {ds['configurations']} different configurations.**", ""]
@@ -189,7 +189,7 @@ def latex(doc: dict) -> str:
         if i:
             lines.append(r"\midrule")
         lines.append(rf"\multicolumn{{{ncol}}}{{@{{}}l}}{{\textit{{{_tex_escape(ds['dataset'])}: "
-                     rf"{len(ds['maps'])} maps, {len(ds['seeds'])} seeds}}}}\\")
+                     rf"{counted(len(ds['maps']), 'map')}, {counted(len(ds['seeds']), 'seed')}}}}}\\")
         for row in ds["rows"]:
             cells = [str(row["N"])] + _cells(row, methods, lambda s: rf"\textbf{{{s}}}", r" $\pm$ ")
             cells += [_tex_escape(c).replace("<", "$<$").replace("≤", r"$\le$") for c in _space_cells(row)]
@@ -221,7 +221,22 @@ def csv_rows(doc: dict) -> list[list]:
     return out
 
 
+def counted(n: int, noun: str) -> str:
+    """`1 map`, `2 maps`."""
+    return f"{n} {noun}" if n == 1 else f"{n} {noun}s"
+
 def figure(doc: dict, png: Path, pdf: Path) -> None:
+    import matplotlib.pyplot as plt
+
+    fig = fig1(doc)
+    for target in (png, pdf):
+        with atomic_path(target) as tmp:
+            fig.savefig(tmp, dpi=150)
+    plt.close(fig)
+
+
+def fig1(doc: dict):
+    """Fig. 1: contact rate against coverage time, one panel per dataset, one line per method."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -243,16 +258,15 @@ def figure(doc: dict, png: Path, pdf: Path) -> None:
                 for (nn, _), xi, yi in zip(pts, x, y):
                     ax.annotate(f"N={nn}", (xi, yi), textcoords="offset points", xytext=(4, 4), fontsize=7)
         ax.set_yscale("symlog", linthresh=1e-2)
+        ax.set_ylim(bottom=0)  # a rate is never negative; without contacts the autoscale centres 0
         ax.set_xlabel("coverage time $T_{cov}$ (ticks)")
         ax.set_ylabel("contact rate (per robot per 100 ticks)")
-        ax.set_title(f"{ds['dataset']} ({len(ds['maps'])} maps, {len(ds['seeds'])} seeds)", fontsize=10)
+        ax.set_title(f"{ds['dataset']} ({counted(len(ds['maps']), 'map')}, {counted(len(ds['seeds']), 'seed')})",
+                     fontsize=10)
         ax.grid(alpha=0.3, which="both")
         ax.legend(fontsize=8)
     fig.tight_layout()
-    for target in (png, pdf):
-        with atomic_path(target) as tmp:
-            fig.savefig(tmp, dpi=150)
-    plt.close(fig)
+    return fig
 
 
 def write_report(rows: list[dict], out_dir: Path) -> dict[str, Path]:
