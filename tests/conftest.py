@@ -4,6 +4,12 @@ the CLI in its own process and learn whether it imported or started Taichi."""
 import sys
 
 import pytest
+from hypothesis import HealthCheck, settings
+
+# Tests assert behaviour, not speed: Hypothesis's per-example deadline and its too-slow check measure
+# wall-clock time, which a machine half as fast (or shared) would exceed.
+settings.register_profile("any-machine", deadline=None, suppress_health_check=[HealthCheck.too_slow])
+settings.load_profile("any-machine")
 
 # Runs `space-ti ARGS...` like the console script; at exit it adds a line to stdout saying how far
 # Taichi got, which the banner no longer tells (stdout is kept for the command's own output).

@@ -456,7 +456,7 @@ def test_fuzz_any_bytes(tmp_path, suffix):
     prefixes = {".json": [b"", b'{"verts": ['], ".world": [b"", b"<sdf><model>"], ".yaml": [b"", b"image: f.yaml\n"],
                 ".xml": [b"", b'<floor><Scale PixelDistance="1" RealDistance="1"/>']}[suffix]
 
-    @settings(max_examples=60, deadline=2000, suppress_health_check=[HealthCheck.function_scoped_fixture])
+    @settings(max_examples=60, suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.too_slow])
     @given(st.sampled_from(prefixes), st.binary(max_size=300))
     def run(prefix, data):
         target.write_bytes(prefix + data)
