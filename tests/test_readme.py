@@ -25,7 +25,7 @@ def test_readme_opens_with_install_and_run_then_the_test_command_ci_runs():
           if line.strip() and not line.lstrip().startswith("#")]
     assert ci[-1] == tests, "CI's last step is the README's test command"
     assert any('pip install -q -e ".[test,cluster]"' in line for line in ci)
-    assert any("apt-get install" in line and "xvfb" in line for line in ci), "CI installs the X server the live test uses"
+    assert any("apt-get install" in line and "xvfb" in line for line in ci), "CI installs the live test's X server"
 
 
 def test_example_outputs_of_the_readme_are_ignored_by_git():

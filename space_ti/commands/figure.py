@@ -91,7 +91,8 @@ def resolve_preset(args):
 def main(args) -> int:
     from space_ti.config import SimConfig, load_config, parse_assignments, parse_list
     from space_ti.io import check_output
-    from space_ti.render.trajectories import DISPLAY, FIGURE_SUFFIXES, check_ticks, panel_images, run_methods, save_grid
+    from space_ti.render.trajectories import (DISPLAY, FIGURE_SUFFIXES, check_ticks, panel_images, run_methods,
+                                              save_grid)
     from space_ti.scenes import make_plan
 
     check_output(args.out, FIGURE_SUFFIXES, "figures")
@@ -115,7 +116,8 @@ def main(args) -> int:
                       file=sys.stderr)
             if not methods:
                 raise SpaceError(f"{args.preset}: none of its methods exist in this build")
-        ticks = parse_list(args.ticks, "--ticks", int, "whole numbers") if args.ticks is not None else [int(t) for t in fig["ticks"]]
+        ticks = ([int(t) for t in fig["ticks"]] if args.ticks is None
+                 else parse_list(args.ticks, "--ticks", int, "whole numbers"))
         robots = args.robots if args.robots is not None else int(fig["robots"])
         seed = args.seed if args.seed is not None else int(fig["seed"])
         panel_width = args.panel_width if args.panel_width is not None else int(fig.get("panel_width", 640))
