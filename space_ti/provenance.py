@@ -18,7 +18,7 @@ import numpy as np
 # Modules of the packages below that only present, store or time results, or check the model against a
 # reference: they cannot change a run. Everything else in those packages is fingerprinted, so a new module
 # counts by default.
-_PRESENTATION = {"cli.py", "io.py", "reference.py", "provenance.py"}
+_PRESENTATION = {"cli.py", "io.py", "paths.py", "reference.py", "provenance.py"}
 
 
 def _model_files() -> list[Path]:

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import contextlib
+import io
 import os
 
 _threads: int | None = None
@@ -24,8 +26,10 @@ def init(threads: int | None = None) -> None:
     # code lets it, so a change that keeps every sum and its order (a new loop structure, say) still changed
     # results. Without it a result depends only on the arithmetic as written, and the golden-results test
     # (tests/test_golden.py) can tell a refactor from a change of the model.
-    ti.init(arch=ti.cpu, cpu_max_num_threads=want, offline_cache=True, log_level=ti.WARN,
-            default_fp=ti.f32, default_ip=ti.i32, random_seed=0, cfg_optimization=False, fast_math=False)
+    # ti.init prints the arch it starts on to stdout, which is a command's own output; it is always the CPU.
+    with contextlib.redirect_stdout(io.StringIO()):
+        ti.init(arch=ti.cpu, cpu_max_num_threads=want, offline_cache=True, log_level=ti.WARN,
+                default_fp=ti.f32, default_ip=ti.i32, random_seed=0, cfg_optimization=False, fast_math=False)
     _threads = want
 
 

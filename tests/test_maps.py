@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import os
+import subprocess
 from pathlib import Path
 
 import cv2
@@ -14,7 +15,7 @@ from hypothesis import strategies as st
 
 from space_ti.errors import SpaceError
 from space_ti.maps import (cspace_mask, describe, load_map, place_robots, procedural_map, reachable_mask,
-                           render_map_png, start_point)
+                           render_map_image, start_point)
 from space_ti.maps import readers
 
 MAPS = Path(os.environ.get("SPACE_TI_MAPS", Path(__file__).resolve().parents[2] / "shared" / "maps"))
@@ -441,7 +442,7 @@ def test_describe_and_render(tmp_path):
     assert d["cells"] == [p.occ.shape[1], p.occ.shape[0]]
     assert 0 < d["reachable_m2"] <= d["free_m2"] < p.width_m * p.height_m
     out = tmp_path / "m.png"
-    render_map_png(p, out, scale_px=2)
+    render_map_image(p, out, scale_px=2)
     img = cv2.imread(str(out))
     assert img.shape[:2] == (p.occ.shape[0] * 2, p.occ.shape[1] * 2)
     assert list(tmp_path.iterdir()) == [out]
@@ -455,7 +456,7 @@ def test_fuzz_any_bytes(tmp_path, suffix):
     prefixes = {".json": [b"", b'{"verts": ['], ".world": [b"", b"<sdf><model>"], ".yaml": [b"", b"image: f.yaml\n"],
                 ".xml": [b"", b'<floor><Scale PixelDistance="1" RealDistance="1"/>']}[suffix]
 
-    @settings(max_examples=60, deadline=2000, suppress_health_check=[HealthCheck.function_scoped_fixture])
+    @settings(max_examples=60, suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.too_slow])
     @given(st.sampled_from(prefixes), st.binary(max_size=300))
     def run(prefix, data):
         target.write_bytes(prefix + data)
@@ -465,3 +466,11 @@ def test_fuzz_any_bytes(tmp_path, suffix):
             assert "\n" not in str(e)
 
     run()
+
+
+def test_maps_info_prints_only_the_description_and_needs_no_taichi(cli_probe):
+    proc = subprocess.run([*cli_probe, "maps", "info", "--procedural", "2"], capture_output=True, text=True)
+    assert proc.returncode == 0, proc.stderr
+    lines = proc.stdout.splitlines()
+    assert lines[0] == "name: procedural-s2", "the description comes first: no Taichi banner"
+    assert lines[-1] == "probe: taichi absent", "describing a map does not import Taichi"
