@@ -14,6 +14,7 @@ from pathlib import Path
 
 import cv2
 import numpy as np
+import yaml
 
 from space_ti.errors import SpaceError
 
@@ -258,23 +259,19 @@ def read_kth_xml(label: str, data: bytes, cell: float, scale: float) -> Raw:
 
 # ---------------------------------------------------------------- ROS map_server YAML + image
 
-def _parse_flat_yaml(label: str, text: str) -> dict:
-    """The flat `key: value` subset map_server files use; PyYAML is not a dependency."""
-    out = {}
-    for raw in text.splitlines():
-        line = raw.split(" #", 1)[0].strip()
-        if not line or line.startswith("#") or line == "---":
-            continue
-        key, sep, val = line.partition(":")
-        if not sep:
-            raise SpaceError(f"{label}: line is not 'key: value': {raw.strip()[:60]!r}")
-        val = val.strip()
-        if len(val) >= 2 and val[0] == val[-1] and val[0] in "'\"":
-            val = val[1:-1]
-        elif val.startswith("[") and val.endswith("]"):
-            val = [v.strip() for v in val[1:-1].split(",") if v.strip()]
-        out[key.strip()] = val
-    return out
+def _parse_yaml(label: str, text: str) -> dict:
+    """A map_server YAML document: a mapping, parsed by PyYAML's safe loader (quoted '#', flow maps and
+    lists, every scalar form), with its errors as one line."""
+    try:
+        doc = yaml.safe_load(text)
+    except yaml.YAMLError as e:
+        mark = getattr(e, "problem_mark", None)
+        where = f" at line {mark.line + 1}" if mark is not None else ""
+        problem = getattr(e, "problem", None) or type(e).__name__
+        raise SpaceError(f"{label}: not valid YAML{where}: {problem}") from None
+    if not isinstance(doc, dict):
+        raise SpaceError(f"{label}: not 'key: value' lines (a YAML mapping)")
+    return doc
 
 
 def _num(label: str, d: dict, key: str, default=None, lo=None, hi=None) -> float:
@@ -313,9 +310,7 @@ def read_ros_yaml(label: str, data: bytes, path: Path, cell: float, scale: float
         text = data.decode("utf-8")
     except UnicodeDecodeError:
         raise SpaceError(f"{label}: not a UTF-8 text file") from None
-    # Always the flat parser, even where PyYAML happens to be installed: one behaviour and one set of
-    # error messages on every machine.
-    meta = _parse_flat_yaml(label, text)
+    meta = _parse_yaml(label, text)
     if "image" not in meta:
         raise SpaceError(f"{label}: YAML without 'image'")
     image = str(meta["image"])

@@ -166,6 +166,24 @@ def test_ros_negate_and_comments(tmp_path):
     assert abs(p.width_m - 2 * p.cell - 9.0) < 0.25
 
 
+@pytest.mark.parametrize("meta", [
+    # A '#' inside quotes is part of the value, not a comment.
+    "image: 'room #2.png'   # the scan of room 2\nresolution: 0.05\norigin: [0.0, 0.0, 0.0]\nnegate: 0\n",
+    # The whole document as one flow map, as some map savers write it.
+    "{image: 'room #2.png', resolution: 0.05, origin: [0.0, 0.0, 0.0], negate: 0, free_thresh: 0.196}\n",
+    # Block lists and YAML's other number forms.
+    "image: \"room #2.png\"\nresolution: 5.0e-2\norigin:\n  - 0.0\n  - 0.0\n  - 0.0\nnegate: false\n",
+])
+def test_ros_yaml_syntax(tmp_path, meta):
+    img = np.zeros((200, 200), np.uint8)
+    img[10:190, 10:190] = 255
+    cv2.imwrite(str(tmp_path / "room #2.png"), img)
+    y = tmp_path / "m.yaml"
+    y.write_text(meta)
+    p = load_map(y)
+    assert abs(p.width_m - 2 * p.cell - 9.0) < 0.25
+
+
 def test_ros_outside_free_is_removed(tmp_path):
     img = np.full((400, 400), 254, np.uint8)
     cv2.rectangle(img, (100, 100), (300, 300), 0, 2)
@@ -181,6 +199,7 @@ def test_ros_outside_free_is_removed(tmp_path):
     ("noimage", "without 'image'"),
     ("badres", "'resolution'"),
     ("notkv", "not 'key: value'"),
+    ("badyaml", "not valid YAML at line 3: expected ',' or ']'"),
 ])
 def test_ros_broken(tmp_path, case, msg):
     y = tmp_path / "map.yaml"
@@ -198,6 +217,8 @@ def test_ros_broken(tmp_path, case, msg):
     elif case == "badres":
         cv2.imwrite(str(tmp_path / "x.png"), np.full((20, 20), 255, np.uint8))
         y.write_text("image: x.png\nresolution: abc\n")
+    elif case == "badyaml":
+        y.write_text("image: x.png\nresolution: [0.05\n")
     else:
         y.write_text("image x.png\n")
     with pytest.raises(SpaceError, match=msg) as e:
