@@ -9,61 +9,93 @@ import sqlite3
 import subprocess
 import sys
 
+import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from scipy import stats
 
 from space_ti.sweep.db import Store, result_row
-from space_ti.sweep.report import build, write_report
-from space_ti.sweep.stats import betainc, paired_t_test, summarize, t_cdf, t_ppf
+from space_ti.sweep.report import build, markdown, write_report
+from space_ti.sweep.stats import WILCOXON_ZERO_METHOD, paired_t_test, summarize, t_quantile, wilcoxon_signed_rank
 
 
-# Closed forms of the t CDF for 1, 2 and 3 degrees of freedom, independent of the incomplete beta.
-def cdf1(t):
-    return 0.5 + math.atan(t) / math.pi
+def test_t_quantile_known_values():
+    # Printed tables of two-sided 5 % critical values.
+    assert t_quantile(0.975, 10) == pytest.approx(2.228138852, abs=1e-8)
+    assert t_quantile(0.975, 1) == pytest.approx(12.70620474, abs=1e-7)
+    assert t_quantile(0.975, 30) == pytest.approx(2.042272456, abs=1e-8)
+    for bad in ((0.0, 3), (1.0, 3), (0.5, 0)):
+        with pytest.raises(ValueError):
+            t_quantile(*bad)
 
 
-def cdf2(t):
-    return 0.5 + t / (2.0 * math.sqrt(2.0 + t * t))
-
-
-def cdf3(t):
-    u = t / math.sqrt(3.0)
-    return 0.5 + (u / (1.0 + u * u) + math.atan(u)) / math.pi
-
-
-@given(st.floats(-50, 50))
-@settings(max_examples=200, deadline=None)
-def test_t_cdf_matches_closed_forms(t):
-    for df, ref in ((1, cdf1), (2, cdf2), (3, cdf3)):
-        assert t_cdf(t, df) == pytest.approx(ref(t), abs=1e-12)
-        assert t_cdf(t, df) + t_cdf(-t, df) == pytest.approx(1.0, abs=1e-12)
-
-
-def test_t_distribution_known_values():
-    # Printed tables: two-sided 5 % critical values, and scipy.stats.t.sf(2, 5) = 0.050969739...
-    assert t_ppf(0.975, 10) == pytest.approx(2.228138852, abs=1e-8)
-    assert t_ppf(0.975, 1) == pytest.approx(12.70620474, abs=1e-7)
-    assert t_ppf(0.975, 30) == pytest.approx(2.042272456, abs=1e-8)
-    assert 1 - t_cdf(2.0, 5) == pytest.approx(0.0509697394, abs=1e-9)
-    assert t_cdf(1.959963985, 1e7) == pytest.approx(0.975, abs=1e-6)  # large df: the normal
-    assert betainc(2, 3, 0.4) == pytest.approx(0.5248, abs=1e-12)  # polynomial: 1 - sum_{j<2} C(4,j).4^j.6^(4-j)
-    assert betainc(0.5, 0.5, 0.5) == pytest.approx(0.5, abs=1e-12)
-    with pytest.raises(ValueError):
-        betainc(1, 1, 1.5)
-
-
-def test_summary_and_paired_test_by_hand():
+def test_summary_and_paired_t_by_hand():
     s = summarize([1.0, 2.0, 3.0, 4.0])
     sd = math.sqrt(5.0 / 3.0)  # squared deviations 2.25 + 0.25 + 0.25 + 2.25 over n - 1 = 3
     assert (s.n, s.mean, s.sd, s.se) == (4, 2.5, pytest.approx(sd), pytest.approx(sd / 2))
     assert s.ci == pytest.approx(3.182446305 * sd / 2, rel=1e-8)  # t_{0.975, 3}
     assert math.isnan(summarize([7.0]).ci) and summarize([]).n == 0
-    # d = (0, 1, 2, 4): mean 1.75, sd sqrt(8.75 / 3), t = 1.75 / (sd / 2), df 3.
-    t, p, n = paired_t_test([1, 2, 3, 5], [1, 1, 1, 1])
+    assert summarize([1.0, math.nan, 3.0, math.inf]).n == 2
+    # d = (0, 1, 2, 4): mean 1.75, sd sqrt(8.75 / 3), t = 1.75 / (sd / 2), df 3; the df-3 t CDF in closed form.
+    res = paired_t_test([1, 2, 3, 5], [1, 1, 1, 1])
     t_hand = 1.75 / (math.sqrt(8.75 / 3.0) / 2.0)
-    assert n == 4 and t == pytest.approx(t_hand) and p == pytest.approx(2 * (1 - cdf3(t_hand)), abs=1e-12)
-    assert paired_t_test([1, 2], [1, 2])[1] == 1.0 and paired_t_test([2, 3], [1, 2])[1] == 0.0
+    u = t_hand / math.sqrt(3.0)
+    p_hand = 2 * (0.5 - (u / (1.0 + u * u) + math.atan(u)) / math.pi)
+    assert res.n == 4 and res.statistic == pytest.approx(t_hand) and res.p == pytest.approx(p_hand, abs=1e-12)
+
+
+def test_paired_t_edge_cases():
+    assert paired_t_test([0, 0, 0], [0, 0, 0]) == (0.0, 1.0, 3)            # all differences zero
+    assert paired_t_test([2, 3], [1, 2]) == (math.inf, 0.0, 2)            # constant nonzero difference
+    one = paired_t_test([1.0], [0.0])
+    assert one.n == 1 and math.isnan(one.p) and math.isnan(paired_t_test([], []).p)
+    # A NaN or infinity on either side drops that pair, not the whole sample.
+    with_nan = paired_t_test([1, 2, 3, 5, math.nan, 9], [1, 1, 1, 1, 4, math.inf])
+    assert with_nan == paired_t_test([1, 2, 3, 5], [1, 1, 1, 1])
+    with pytest.raises(ValueError):
+        paired_t_test([1, 2], [1])
+
+
+def test_wilcoxon_known_values():
+    # Exact null distribution, n = 6 distinct nonzero |d|: 2 of the 2^6 sign patterns give W = 0 (two-sided).
+    res = wilcoxon_signed_rank([2, 3, 4, 5, 6, 7], [1, 1, 1, 1, 1, 1])
+    assert (res.statistic, res.n) == (0.0, 6) and res.p == pytest.approx(2 / 64)
+    # d = (1, -2, 3, 4, 5): W- = 2; the rank sets summing to at most 2 are {}, {1}, {2}: P = 3 / 32, doubled.
+    res = wilcoxon_signed_rank([2, -1, 4, 5, 6], [1, 1, 1, 1, 1])
+    assert res.statistic == 2.0 and res.p == pytest.approx(6 / 32)
+    # Ties: ranks averaged; exhaustive sign permutations up to 13 pairs, as scipy documents.
+    d = [0.5, 0.5, 1.0, 1.0, -0.5, 2.0, 2.0, 3.0]
+    ref = stats.wilcoxon(d, zero_method="wilcox")
+    res = wilcoxon_signed_rank(d, [0.0] * len(d))
+    assert (res.statistic, res.p, res.n) == (pytest.approx(ref.statistic), pytest.approx(ref.pvalue), 8)
+
+
+def test_wilcoxon_edge_cases():
+    assert WILCOXON_ZERO_METHOD == "wilcox"
+    assert wilcoxon_signed_rank([0, 0, 0], [0, 0, 0]) == (0.0, 1.0, 0)     # every pair tied: no evidence
+    assert wilcoxon_signed_rank([], []) == (0.0, 1.0, 0)
+    assert wilcoxon_signed_rank([3.0], [1.0]) == (0.0, 1.0, 1)            # one pair cannot reject
+    # Zero differences are dropped before ranking (scipy's zero_method="wilcox"): the same as without them.
+    assert wilcoxon_signed_rank([0, 0, 2, 3, 4, 5, 6, 7, 0], [0, 0, 1, 1, 1, 1, 1, 1, 0]) == \
+        wilcoxon_signed_rank([2, 3, 4, 5, 6, 7], [1] * 6)
+    assert wilcoxon_signed_rank([2, 3, math.nan, 4, 5, 6, 7], [1, 1, 1, 1, 1, 1, 1]).n == 6
+
+
+@given(st.lists(st.tuples(st.integers(0, 6), st.integers(0, 6)), min_size=2, max_size=40))
+@settings(max_examples=100, deadline=None)
+def test_tests_agree_with_scipy(pairs):
+    a = np.array([p[0] for p in pairs], float) / 4
+    b = np.array([p[1] for p in pairs], float) / 4
+    d = a - b
+    if np.any(d != 0):
+        ref = stats.wilcoxon(d[d != 0])
+        got = wilcoxon_signed_rank(a, b)
+        assert got.statistic == ref.statistic and got.p == pytest.approx(ref.pvalue, rel=1e-12)
+    if np.ptp(d) > 0:
+        ref = stats.ttest_rel(a, b)
+        got = paired_t_test(a, b)
+        assert got.statistic == pytest.approx(ref.statistic, rel=1e-9) and got.p == pytest.approx(ref.pvalue, rel=1e-9)
 
 
 # ---------------------------------------------------------------------------------------------- the report
@@ -105,26 +137,58 @@ def test_table_numbers_by_hand():
     assert cmp_["gain"] == pytest.approx(5.5) and cmp_["pairs"] == 4
     assert cmp_["delta_t_cov_pct"] == pytest.approx(100 * (925 - 900) / 900)
     assert cmp_["no_more_contacts"] == 1.0
-    d = [0.4, 0.6, 0.2, 0.6]
-    t_hand = (sum(d) / 4) / (summarize(d).sd / 2)
-    assert cmp_["p"] == pytest.approx(2 * (1 - cdf3(t_hand)), abs=1e-12)
+    assert cmp_["p"] == pytest.approx(stats.ttest_rel([0.5, 0.7, 0.4, 0.6], [0.1, 0.1, 0.2, 0.0]).pvalue)
+    # d = (0.4, 0.6, 0.2, 0.6): all positive, ranks 2, 3.5, 1, 3.5; W = 0 and with the tie every one of the 16
+    # sign patterns is enumerated: W <= 0 only when all signs agree, 2 of 16.
+    assert (cmp_["wilcoxon_w"], cmp_["wilcoxon_pairs"]) == (0.0, 4) and cmp_["wilcoxon_p"] == pytest.approx(2 / 16)
+
+
+def test_flagged_runs_counted_and_left_out_of_the_comparison():
+    """Runs covered at placement (T_cov = 0) or inside the 50-tick start-up window are flagged per cell, and
+    their (map, seed) pairs never count as a win or towards the gain."""
+    rows = fixed_rows()
+    rows += [row("frontier", 64, "c", 1, 0.0, 0), row("space", 64, "c", 1, 0.0, 0),
+             row("frontier", 64, "c", 2, 5.0, 50), row("space", 64, "c", 2, 9.0, 40),
+             row("space", 64, "c", 3, 9.0, 51)]                    # one tick past the window: not flagged
+    r64 = build(rows)["datasets"][0]["rows"][1]
+    assert r64["methods"]["frontier"]["flagged"] == 2 and r64["methods"]["space"]["flagged"] == 2
+    assert r64["methods"]["mmpf"]["flagged"] == 0
+    cmp_ = r64["space_vs_frontier"]
+    assert (cmp_["pairs"], cmp_["flagged_pairs"]) == (4, 2)
+    assert cmp_["gain"] == pytest.approx(5.5) and cmp_["no_more_contacts"] == 1.0
+    assert cmp_["delta_t_cov_pct"] == pytest.approx(100 * (925 - 900) / 900)
+    md = markdown(build(rows))
+    assert "| 0/17 | 4/17 |" in md    # censored, flagged at N = 64
+
+
+def test_no_more_contacts_counts_only_pairs_with_a_contact():
+    rows = [row(m, 64, "a", seed, 0.0, 800) for m in ("frontier", "space") for seed in (1, 2, 3)]
+    rows += [row("frontier", 64, "a", 4, 0.2, 800), row("space", 64, "a", 4, 0.3, 800)]
+    cmp_ = build(rows)["datasets"][0]["rows"][0]["space_vs_frontier"]
+    assert (cmp_["pairs"], cmp_["pairs_with_contact"], cmp_["no_more_contacts"]) == (4, 1, 0.0)
+    assert build(rows[:6])["datasets"][0]["rows"][0]["space_vs_frontier"]["no_more_contacts"] is None
 
 
 def test_report_files_parse(tmp_path):
     paths = write_report(fixed_rows(), tmp_path)
     md = paths["table1.md"].read_text()
     assert "**0.100 ± " in md and "5.5x" in md and "lower bound" in md
+    # The signed-rank p (2/16) beside the t-test's in every format.
+    assert "| p | W p | ≤ |" in md and "| 5.5x | 0.018 | 0.125 | 100% |" in md and "zero_method='wilcox'" in md
     assert "| 16 | -- | -- | **0.000" in md and "1/1" in md  # the censored N = 16 run is counted
     table = list(csv.DictReader(paths["table1.csv"].open()))
     assert [r["N"] for r in table] == ["16", "64"]
     assert float(table[1]["safety_gain"]) == pytest.approx(5.5)
     assert float(table[1]["frontier_contact_rate"]) == pytest.approx(0.55)
+    assert float(table[1]["wilcoxon_p_value"]) == pytest.approx(0.125) and table[1]["wilcoxon_pairs"] == "4"
     doc = json.loads(paths["results.json"].read_text(), parse_constant=lambda c: pytest.fail(f"non-JSON {c}"))
     assert doc["datasets"][0]["rows"][1]["space_vs_frontier"]["gain"] == pytest.approx(5.5)
+    assert doc["datasets"][0]["rows"][1]["space_vs_frontier"]["wilcoxon_p"] == pytest.approx(0.125)
     assert paths["fig1.png"].read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     assert paths["fig1.pdf"].read_bytes()[:5] == b"%PDF-"
     tex = paths["table1.tex"].read_text()
     assert r"\textbf{0.100 $\pm$" in tex and tex.count(r"\\") >= 3
+    assert r"$p$ & $p_W$ & $\le$" in tex and "& 0.018 & 0.125 & 100\\% \\\\" in tex
 
 
 def test_report_cli(tmp_path):

@@ -1,20 +1,24 @@
 """Table I and Fig. 1 of the paper from a results database, plus the same numbers as JSON.
 
 Statistics are over every (map, seed) run of a (dataset, N, method) cell: mean and t-based 95 % CI.
-SPACE is compared with `frontier` on pairs with the same map, seed and N (paired t-test of the contact
-rates). A censored run did not reach the coverage target within max_time; its coverage time enters as
-the ticks it ran, a lower bound.
+SPACE is compared with `frontier` on pairs with the same map, seed and N (paired t-test and paired
+Wilcoxon signed-rank test of the contact rates). A censored run did not reach the coverage target within
+max_time; its coverage time enters as the ticks it ran, a lower bound. A flagged run reached the target
+at placement or inside the start-up window, where no contact is counted: its contact rate says nothing,
+so a pair with a flagged run is left out of the comparison (no win, no share of a gain).
 """
 
 from __future__ import annotations
 
 import csv
+import json
 import math
 from collections import defaultdict
 from pathlib import Path
 
+from space_ti.config import SimConfig
 from space_ti.io import atomic_path, write_json
-from space_ti.sweep.stats import paired_t_test, summarize
+from space_ti.sweep.stats import WILCOXON_ZERO_METHOD, paired_t_test, summarize, wilcoxon_signed_rank
 
 METHOD_ORDER = ("frontier", "mmpf", "alloc", "lane", "space", "random")
 LABELS = {"frontier": "Front.", "mmpf": "MMPF", "alloc": "MinP", "lane": "Lane", "space": "SPACE",
@@ -31,23 +35,38 @@ def _t_cov(row: dict) -> float:
     return float(row["ticks"] if row["censored"] else row["t_cov"])
 
 
+def flagged(row: dict) -> bool:
+    """Covered at placement (T_cov = 0) or inside the start-up window: no contact of the run was counted."""
+    if row["censored"]:
+        return False
+    startup = SimConfig.from_dict(json.loads(row["config"]), "stored run").startup_ticks
+    return row["t_cov"] <= startup
+
+
 def _compare(base: list[dict], ours: list[dict]) -> dict:
-    """SPACE against frontier on the (map, seed) pairs both have."""
+    """SPACE against frontier on the (map, seed) pairs both have, neither run flagged."""
     b = {(r["map_hash"], r["seed"]): r for r in base}
     o = {(r["map_hash"], r["seed"]): r for r in ours}
-    pairs = sorted(set(b) & set(o))
+    both = sorted(set(b) & set(o))
+    pairs = [k for k in both if not (flagged(b[k]) or flagged(o[k]))]
     cr_b = [b[k]["contact_rate"] for k in pairs]
     cr_o = [o[k]["contact_rate"] for k in pairs]
-    t, p, n = paired_t_test(cr_b, cr_o)
+    t_test = paired_t_test(cr_b, cr_o)
+    signed_rank = wilcoxon_signed_rank(cr_b, cr_o)
     mean_b = summarize(cr_b).mean if pairs else math.nan
     mean_o = summarize(cr_o).mean if pairs else math.nan
     tb = summarize(_t_cov(b[k]) for k in pairs).mean if pairs else math.nan
     to = summarize(_t_cov(o[k]) for k in pairs).mean if pairs else math.nan
+    contested = [k for k in pairs if b[k]["contacts"] or o[k]["contacts"]]
     return {
-        "pairs": n,
+        "pairs": len(pairs),
+        "flagged_pairs": len(both) - len(pairs),
         "gain": mean_b / mean_o if pairs and mean_o > 0 and mean_b > 0 else None,
-        "t": t, "p": p,
-        "no_more_contacts": (sum(o[k]["contacts"] <= b[k]["contacts"] for k in pairs) / len(pairs)) if pairs else None,
+        "t": t_test.statistic, "p": t_test.p,
+        "wilcoxon_w": signed_rank.statistic, "wilcoxon_p": signed_rank.p, "wilcoxon_pairs": signed_rank.n,
+        "pairs_with_contact": len(contested),
+        "no_more_contacts": (sum(o[k]["contacts"] <= b[k]["contacts"] for k in contested) / len(contested))
+                            if contested else None,
         "delta_t_cov_pct": 100.0 * (to - tb) / tb if pairs and tb > 0 else None,
     }
 
@@ -75,6 +94,7 @@ def build(rows: list[dict]) -> dict:
                 row["methods"][m] = {
                     "runs": len(runs),
                     "censored": sum(bool(r["censored"]) for r in runs),
+                    "flagged": sum(flagged(r) for r in runs),
                     "contact_rate": summarize(r["contact_rate"] for r in runs).as_dict(),
                     "wall_contact_rate": summarize(r["wall_contact_rate"] for r in runs).as_dict(),
                     "t_cov": summarize(_t_cov(r) for r in runs).as_dict(),
@@ -128,12 +148,12 @@ def _space_cells(row: dict) -> list[str]:
     gain = cmp_.get("gain")
     frac = cmp_.get("no_more_contacts")
     return [time, "--" if delta is None else f"{delta:+.0f}%", "--" if gain is None else f"{gain:.1f}x",
-            _p(cmp_.get("p")), "--" if frac is None else f"{100 * frac:.0f}%"]
+            _p(cmp_.get("p")), _p(cmp_.get("wilcoxon_p")), "--" if frac is None else f"{100 * frac:.0f}%"]
 
 
-def _censored(row: dict) -> str:
+def _share(row: dict, key: str) -> str:
     total = sum(c["runs"] for c in row["methods"].values())
-    return f"{sum(c['censored'] for c in row['methods'].values())}/{total}"
+    return f"{sum(c[key] for c in row['methods'].values())}/{total}"
 
 
 def _notes() -> list[str]:
@@ -141,10 +161,13 @@ def _notes() -> list[str]:
              "window; mean ± 95 % t-interval half-width over maps and seeds; row minimum in bold.",
              "SPACE T_cov: mean ticks to the coverage target; Δ: its difference from frontier on the same "
              "(map, seed) pairs (negative is faster); gain: frontier contact rate / SPACE contact rate; "
-             "p: two-sided paired t-test of the contact rates on those pairs; ≤: share of pairs where SPACE has "
-             "no more contacts than frontier.",
+             "p: two-sided paired t-test of the contact rates on those pairs; W p: two-sided paired Wilcoxon "
+             f"signed-rank test of the same pairs, pairs with equal rates dropped (zero_method={WILCOXON_ZERO_METHOD!r}); "
+             "≤: share of the pairs where either had a contact in which SPACE has no more contacts than frontier.",
              "Censored: runs that did not reach the coverage target within max_time; their T_cov counts as the "
-             "ticks run, a lower bound, so means that include them understate the coverage time."]
+             "ticks run, a lower bound, so means that include them understate the coverage time.",
+             "Flagged: runs that reached the coverage target at placement or inside the start-up window, where "
+             "no contact is counted; a (map, seed) pair with a flagged run is left out of Δ, gain, p, W p and ≤."]
 
 
 
@@ -156,11 +179,12 @@ def markdown(doc: dict) -> str:
         if ds["configurations"] > 1:
             # A database can hold sweeps of several parameter sets; averaging across them would mislead.
             lines += [f"**Warning: these runs mix {ds['configurations']} different configurations.**", ""]
-        head = ["N"] + [LABELS.get(m, m) for m in methods] + ["SPACE T_cov", "Δ", "gain", "p", "≤", "censored"]
+        head = ["N"] + [LABELS.get(m, m) for m in methods] + ["SPACE T_cov", "Δ", "gain", "p", "W p", "≤", "censored",
+                                                              "flagged"]
         lines += ["| " + " | ".join(head) + " |", "|" + "---:|" * len(head)]
         for row in ds["rows"]:
             cells = [str(row["N"])] + _cells(row, methods, lambda s: f"**{s}**", " ± ") + _space_cells(row)
-            lines.append("| " + " | ".join(cells + [_censored(row)]) + " |")
+            lines.append("| " + " | ".join(cells + [_share(row, "censored"), _share(row, "flagged")]) + " |")
         lines += ["", f"Path length per covered area (m/m²), {ds['dataset']}:", ""]
         lines += ["| N | " + " | ".join(LABELS.get(m, m) for m in methods) + " |", "|" + "---:|" * (len(methods) + 1)]
         for row in ds["rows"]:
@@ -179,11 +203,12 @@ def _tex_escape(s: str) -> str:
 
 def latex(doc: dict) -> str:
     methods = _method_order({m for ds in doc["datasets"] for m in ds["methods"]})
-    ncol = 1 + len(methods) + 5
-    lines = [r"\begin{tabular}{@{}l" + "r" * (len(methods) + 5) + "@{}}", r"\toprule",
+    ncol = 1 + len(methods) + 6
+    lines = [r"\begin{tabular}{@{}l" + "r" * (len(methods) + 6) + "@{}}", r"\toprule",
              rf"& \multicolumn{{{len(methods)}}}{{c}}{{Contact rate (lower safer)}} & "
-             r"\multicolumn{5}{c}{SPACE eff.\ \& safety} \\",
-             "$N$ & " + " & ".join(LABELS.get(m, m) for m in methods) + r" & Time & $\Delta$ & gain & $p$ & $\le$ \\",
+             r"\multicolumn{6}{c}{SPACE eff.\ \& safety} \\",
+             "$N$ & " + " & ".join(LABELS.get(m, m) for m in methods)
+             + r" & Time & $\Delta$ & gain & $p$ & $p_W$ & $\le$ \\",
              r"\midrule"]
     for i, ds in enumerate(doc["datasets"]):
         if i:
@@ -204,8 +229,9 @@ def csv_rows(doc: dict) -> list[list]:
     head = ["dataset", "N"]
     for m in methods:
         head += [f"{m}_contact_rate", f"{m}_contact_rate_ci95", f"{m}_t_cov", f"{m}_path_per_area", f"{m}_runs",
-                 f"{m}_censored"]
-    head += ["space_delta_t_cov_pct", "safety_gain", "p_value", "no_more_contacts_frac", "pairs"]
+                 f"{m}_censored", f"{m}_flagged"]
+    head += ["space_delta_t_cov_pct", "safety_gain", "p_value", "wilcoxon_p_value", "wilcoxon_pairs",
+             "no_more_contacts_frac", "pairs_with_contact", "pairs", "flagged_pairs"]
     out = [head]
     for ds in doc["datasets"]:
         for row in ds["rows"]:
@@ -213,10 +239,10 @@ def csv_rows(doc: dict) -> list[list]:
             for m in methods:
                 c = row["methods"].get(m)
                 line += ([c["contact_rate"]["mean"], c["contact_rate"]["ci95"], c["t_cov"]["mean"],
-                          c["path_per_area"]["mean"], c["runs"], c["censored"]] if c else [""] * 6)
+                          c["path_per_area"]["mean"], c["runs"], c["censored"], c["flagged"]] if c else [""] * 7)
             cmp_ = row["space_vs_frontier"] or {}
-            line += [cmp_.get("delta_t_cov_pct", ""), cmp_.get("gain", ""),
-                     cmp_.get("p", ""), cmp_.get("no_more_contacts", ""), cmp_.get("pairs", "")]
+            line += [cmp_.get(k, "") for k in ("delta_t_cov_pct", "gain", "p", "wilcoxon_p", "wilcoxon_pairs",
+                                                "no_more_contacts", "pairs_with_contact", "pairs", "flagged_pairs")]
             out.append(["" if v is None else v for v in line])
     return out
 
