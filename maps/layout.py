@@ -47,6 +47,34 @@ def remove_exterior(occ: np.ndarray, cell: float, close_m: float) -> np.ndarray:
     return out[pad:-pad, pad:-pad]
 
 
+def _nearest_pair(labels: np.ndarray, main: int, others: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(iy, ix) of the cell of `others` nearest to component `main`, and that nearest cell of `main`."""
+    not_main = (labels != main).astype(np.uint8)
+    dist, nearest = cv2.distanceTransformWithLabels(not_main, cv2.DIST_L2, 5, labelType=cv2.DIST_LABEL_PIXEL)
+    d = np.where(others, dist, np.inf)
+    p = np.unravel_index(int(np.argmin(d)), d.shape)
+    main_cells = np.argwhere(not_main == 0)       # DIST_LABEL_PIXEL numbers zero pixels in raster order
+    return np.array(p), main_cells[nearest[p] - 1]
+
+
+def _carve_door(occ: np.ndarray, p: np.ndarray, q: np.ndarray, half: float) -> None:
+    """Open a straight door of width 2 * half cells from cell p to cell q, in place."""
+    a = np.array([p[1], p[0]], float)
+    b = np.array([q[1], q[0]], float)
+    v = b - a
+    v = v / (np.linalg.norm(v) or 1.0)
+    nrm = np.array([-v[1], v[0]]) * half
+    # Running the door half its width past both ends makes it a real opening even when the nearest
+    # pair of cells meets across a wall corner, where the straight gap between them is a mere slit.
+    a, b = a - v * half, b + v * half
+    rect = np.array([a - nrm, b - nrm, b + nrm, a + nrm])
+    pts = np.round(rect * 256).astype(np.int32).reshape(-1, 1, 2)
+    cv2.fillConvexPoly(occ, pts, 0, cv2.LINE_8, 8)
+    cv2.line(occ, (int(p[1]), int(p[0])), (int(q[1]), int(q[0])), 0, 1, cv2.LINE_4)
+    occ[[0, -1], :] = 1
+    occ[:, [0, -1]] = 1
+
+
 def carve_doors(occ: np.ndarray, cell: float, door_width: float, min_area_m2: float = MIN_ROOM_M2) -> tuple[np.ndarray, int]:
     """Join every free component of at least min_area_m2 to the largest one with straight doors.
 
@@ -68,28 +96,54 @@ def carve_doors(occ: np.ndarray, cell: float, door_width: float, min_area_m2: fl
         if n <= 2:
             break
         main = 1 + int(np.argmax(areas[1:]))
-        not_main = (labels != main).astype(np.uint8)
-        dist, nearest = cv2.distanceTransformWithLabels(not_main, cv2.DIST_L2, 5, labelType=cv2.DIST_LABEL_PIXEL)
-        others = (labels > 0) & (labels != main)
-        d = np.where(others, dist, np.inf)
-        p = np.unravel_index(int(np.argmin(d)), d.shape)
-        main_cells = np.argwhere(not_main == 0)       # DIST_LABEL_PIXEL numbers zero pixels in raster order
-        q = main_cells[nearest[p] - 1]
-        a = np.array([p[1], p[0]], float)
-        b = np.array([q[1], q[0]], float)
-        v = b - a
-        v = v / (np.linalg.norm(v) or 1.0)
-        nrm = np.array([-v[1], v[0]]) * half
-        # Running the door half its width past both ends makes it a real opening even when the nearest
-        # pair of cells meets across a wall corner, where the straight gap between them is a mere slit.
-        a, b = a - v * half, b + v * half
-        rect = np.array([a - nrm, b - nrm, b + nrm, a + nrm])
-        pts = np.round(rect * 256).astype(np.int32).reshape(-1, 1, 2)
-        cv2.fillConvexPoly(occ, pts, 0, cv2.LINE_8, 8)
-        cv2.line(occ, (int(p[1]), int(p[0])), (int(q[1]), int(q[0])), 0, 1, cv2.LINE_4)
-        occ[[0, -1], :] = 1
-        occ[:, [0, -1]] = 1
+        p, q = _nearest_pair(labels, main, (labels > 0) & (labels != main))
+        _carve_door(occ, p, q, half)
         doors += 1
+    return occ, doors
+
+
+def _rooms_behind_gaps(occ: np.ndarray, cell: float, radius: float, min_area_m2: float):
+    """Configuration-space components, the largest, and the others whose body-swept free area (as
+    reachable_mask grows a component) is at least min_area_m2."""
+    n, labels, stats, _ = cv2.connectedComponentsWithStats(cspace_mask(occ, cell, radius).astype(np.uint8),
+                                                           connectivity=4)
+    if n <= 2:
+        return labels, 0, []
+    main = 1 + int(np.argmax(stats[1:, cv2.CC_STAT_AREA]))
+    disk = _disk(math.ceil(radius / cell))
+    k = disk.shape[0] // 2
+    rooms = []
+    for c in range(1, n):
+        if c == main:
+            continue
+        x, y, w, h = stats[c, :4]
+        y0, x0 = max(y - k, 0), max(x - k, 0)
+        window = (slice(y0, y + h + k), slice(x0, x + w + k))
+        grown = cv2.dilate((labels[window] == c).astype(np.uint8), disk) > 0
+        if float((grown & (occ[window] == 0)).sum()) * cell * cell >= min_area_m2:
+            rooms.append(c)
+    return labels, main, rooms
+
+
+def carve_gap_doors(occ: np.ndarray, cell: float, door_width: float, radius: float,
+                    min_area_m2: float = MIN_ROOM_M2) -> tuple[np.ndarray, int]:
+    """Join free regions that touch the building only through gaps narrower than the robot.
+
+    Such a region is one free component with the rest, so carve_doors leaves it alone, but the robot's
+    configuration space splits there and the reachable ground truth would drop it without a word. Every
+    configuration-space component whose body-swept area is at least min_area_m2 is joined, nearest-first,
+    to the largest by a door of door_width; smaller pockets stay unreachable, as specks do in carve_doors.
+    """
+    occ = occ.copy()
+    half = door_width / cell / 2
+    doors = 0
+    labels, main, rooms = _rooms_behind_gaps(occ, cell, radius, min_area_m2)
+    budget = len(rooms)
+    while rooms and doors < budget:
+        p, q = _nearest_pair(labels, main, np.isin(labels, rooms))
+        _carve_door(occ, p, q, half)
+        doors += 1
+        labels, main, rooms = _rooms_behind_gaps(occ, cell, radius, min_area_m2)
     return occ, doors
 
 
@@ -103,12 +157,16 @@ def crop_to_free(label: str, occ: np.ndarray) -> np.ndarray:
     return out
 
 
-def finish(label: str, occ: np.ndarray, cell: float, door_width: float, close_m: float) -> tuple[np.ndarray, int]:
-    """Exterior removal (when close_m > 0), door carving, cropping: what every map goes through."""
+def finish(label: str, occ: np.ndarray, cell: float, door_width: float, close_m: float,
+           radius: float = SimConfig.robot_radius) -> tuple[np.ndarray, int, int]:
+    """Exterior removal (when close_m > 0), door carving for isolated free components, then for regions cut
+    off by gaps narrower than the robot, cropping: what every map goes through. Returns the grid and the
+    doors carved by each of the two rules."""
     if close_m > 0:
         occ = remove_exterior(occ, cell, close_m)
     occ, doors = carve_doors(crop_to_free(label, occ), cell, door_width)
-    return crop_to_free(label, occ), doors
+    occ, gap_doors = carve_gap_doors(crop_to_free(label, occ), cell, door_width, radius)
+    return crop_to_free(label, occ), doors, gap_doors
 
 
 # ---------------------------------------------------------------- geometry for the simulator
@@ -226,6 +284,7 @@ def describe(plan, radius: float = SimConfig.robot_radius) -> dict:
         "free_m2": round(float((occ == 0).sum()) * cell * cell, 2),
         "reachable_m2": round(float(reach.sum()) * cell * cell, 2),
         "doors_carved": plan.doors_carved,
+        "gap_doors_carved": plan.gap_doors_carved,
         "start_m": [round((start[1] + 0.5) * cell, 3), round((start[0] + 0.5) * cell, 3)],
     }
 

@@ -19,8 +19,9 @@ class FloorPlan:
     occ: np.ndarray
     cell: float
     source: str
-    doors_carved: int
+    doors_carved: int              # doors joining free components cut off from the building
     content_hash: str
+    gap_doors_carved: int = 0      # doors into regions cut off by gaps narrower than the robot
 
     @property
     def width_m(self) -> float:

@@ -5,6 +5,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from pathlib import Path
 
+from space_ti.config import SimConfig
 from space_ti.errors import SpaceError
 from space_ti.maps import FloorPlan, load_map, procedural_map
 from space_ti.methods import method_class
@@ -25,10 +26,12 @@ class Scene:
 
 
 def make_plan(map_path: str | Path | None = None, procedural: int | None = None, *, map_scale: float = 1.0,
-              cell: float = 0.1, door_width: float = 0.9) -> FloorPlan:
+              cell: float = 0.1, door_width: float = 0.9,
+              robot_radius: float = SimConfig.robot_radius) -> FloorPlan:
     """A map file if given, else the embedded procedural building (seed 1 unless said)."""
     if map_path is not None and procedural is not None:
         raise SpaceError("give either a map file or a procedural seed, not both")
     if map_path is not None:
-        return load_map(map_path, cell=cell, scale=map_scale, door_width=door_width)
-    return procedural_map(seed=1 if procedural is None else procedural, cell=cell, door_width=door_width)
+        return load_map(map_path, cell=cell, scale=map_scale, door_width=door_width, robot_radius=robot_radius)
+    return procedural_map(seed=1 if procedural is None else procedural, cell=cell, door_width=door_width,
+                          robot_radius=robot_radius)

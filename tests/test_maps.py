@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import json
 import os
+import subprocess
+import sys
 from pathlib import Path
 
 import cv2
@@ -138,6 +140,54 @@ def test_ros_door_stays_open(tmp_path, cell):
     p = load_map(y, cell=cell)
     assert p.doors_carved == 0 and n_components(p.occ) == 1
     assert abs(p.width_m - 2 * cell - 6.0) < 2 * cell
+
+
+def slit_rooms_image(slit_px: int) -> np.ndarray:
+    """Two 3 x 3 m rooms at 1 cm/px behind a 0.2 m wall with a slit of slit_px pixels: at 0.1 m cells a
+    25-pixel slit leaves two free cells, one free component but too narrow for the robot's 0.17 m body."""
+    img = np.zeros((320, 640), np.uint8)
+    img[10:310, 10:630] = 255
+    img[:, 310:330] = 0
+    img[100:100 + slit_px, 310:330] = 255
+    return img
+
+
+def test_ros_slit_narrower_than_the_robot_gets_a_door(tmp_path):
+    y = write_ros(tmp_path, slit_rooms_image(25))
+    p = load_map(y)
+    assert (p.doors_carved, p.gap_doors_carved) == (0, 1) and n_components(p.occ) == 1
+    d = describe(p)
+    assert (d["doors_carved"], d["gap_doors_carved"]) == (0, 1)
+    # Both rooms are ground truth now; without the door the far room (half the free space) was dropped.
+    assert d["reachable_m2"] > 0.95 * d["free_m2"] and d["free_m2"] > 17.0
+    # A body small enough for the slit needs no door, and the map keeps the hash it had before gap doors.
+    thin = load_map(y, robot_radius=0.04)
+    assert thin.gap_doors_carved == 0 and thin.content_hash != p.content_hash
+    assert load_map(y, robot_radius=0.03).content_hash == thin.content_hash
+
+
+def test_ros_small_pocket_behind_a_slit_stays_closed(tmp_path):
+    img = slit_rooms_image(25)
+    img[10:310, 330:630] = 0
+    img[60:150, 330:420] = 255            # 0.9 x 0.9 m behind the slit: under MIN_ROOM_M2, no door
+    p = load_map(write_ros(tmp_path, img))
+    assert p.gap_doors_carved == 0
+
+
+def test_maps_info_counts_doors_by_rule(tmp_path):
+    y = write_ros(tmp_path, slit_rooms_image(25))
+    res = subprocess.run([sys.executable, "-m", "space_ti.cli", "maps", "info", str(y)], capture_output=True,
+                         text=True, timeout=120)
+    assert res.returncode == 0, res.stderr
+    assert "doors_carved: 0\n" in res.stdout and "gap_doors_carved: 1\n" in res.stdout
+
+
+def test_real_kth_floor_behind_slits_regained():
+    """0510034691_Layout1: before gap doors 84 % of its free space was cut off behind slits (94 of 600 m^2
+    reachable)."""
+    p = load_map(real("kth/osu_gazebo_worlds/0510034691_Layout1.world"), scale=0.5)
+    d = describe(p)
+    assert p.gap_doors_carved >= 1 and d["reachable_m2"] > 0.95 * d["free_m2"]
 
 
 def test_ros_orientation_and_unknown(tmp_path):
