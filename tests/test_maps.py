@@ -190,6 +190,17 @@ def test_real_kth_floor_behind_slits_regained():
     assert p.gap_doors_carved >= 1 and d["reachable_m2"] > 0.95 * d["free_m2"]
 
 
+def test_paper_presets_follow_their_selection_rule():
+    """The presets' map lists are what their rules choose from the maps as loading carves them today."""
+    from space_ti.scenes.selection import select
+    from space_ti.sweep.preset import load_preset
+
+    real("kth/osu_gazebo_worlds/50010539.world")
+    for name, (passing, chosen) in select(MAPS).items():
+        assert list(load_preset(name).maps) == [m.spec for m in chosen], name
+        assert all(m.reachable_fraction >= 0.95 for m in passing)
+
+
 def test_ros_orientation_and_unknown(tmp_path):
     img = np.zeros((300, 300), np.uint8)
     img[10:150, 10:290] = 255            # top of the image: large y
