@@ -170,7 +170,7 @@ def test_no_more_contacts_counts_only_pairs_with_a_contact():
 
 
 def test_report_files_parse(tmp_path):
-    paths = write_report(fixed_rows(), tmp_path)
+    paths, _ = write_report(fixed_rows(), tmp_path)
     md = paths["table1.md"].read_text()
     assert "**0.100 ± " in md and "5.5x" in md and "lower bound" in md
     # The signed-rank p (2/16) beside the t-test's in every format.
@@ -209,6 +209,15 @@ def test_report_cli(tmp_path):
                          capture_output=True, text=True, timeout=120)
     assert res.returncode == 0, res.stderr
     assert (out / "fig1.png").is_file() and str(out / "table1.md") in res.stdout
+    # The claims end the output, and are in the Markdown and the JSON.
+    assert res.stdout.rstrip().splitlines()[-3:] == [
+        "(7) undecided: Path length per covered area is within 5 % across the five methods ((max - min) / min) at "
+        "every N.", "    Homes N=16: undecided; path_per_area {frontier --, mmpf --, alloc --, lane --, space 2}",
+        "    Homes N=64: undecided; path_per_area {frontier 2.1, mmpf 2.1, alloc --, lane --, space 2}"]
+    assert "(2) FAILS: SPACE's safety gain" in res.stdout and "    Homes N=64: FAILS; gain 5.5, p 0.0182" in res.stdout
+    assert "## The paper's claims" in (out / "table1.md").read_text()
+    claims = json.loads((out / "results.json").read_text())["claims"]
+    assert [c["holds"] for c in claims] == [None, False, True, False, True, None, None]
     missing = subprocess.run([sys.executable, "-m", "space_ti.cli", "report", str(tmp_path / "none.sqlite")],
                              capture_output=True, text=True, timeout=120)
     assert missing.returncode == 2 and missing.stderr.strip() == \

@@ -15,6 +15,7 @@ def register(sub) -> None:
 
 
 def report(db: str, out: str) -> dict[str, Path]:
+    from space_ti.sweep.claims import claim_lines
     from space_ti.sweep.db import Store
     from space_ti.sweep.report import write_report
 
@@ -27,11 +28,13 @@ def report(db: str, out: str) -> dict[str, Path]:
     if not rows:
         raise SpaceError(f"{db}: holds no finished runs to report")
     out_dir.mkdir(parents=True, exist_ok=True)
-    paths = write_report(rows, out_dir)
+    paths, claims = write_report(rows, out_dir)
     note = f" ({failed} failed runs left out; `space-ti sweep ... --retry-failed` reruns them)" if failed else ""
     print(f"report of {len(rows)} runs{note}:")
     for path in paths.values():
         print(f"  {path}")
+    print("the paper's claims on these runs:")
+    print("\n".join(claim_lines(claims)))
     return paths
 
 

@@ -18,6 +18,7 @@ from pathlib import Path
 
 from space_ti.config import SimConfig
 from space_ti.io import atomic_path, write_json
+from space_ti.sweep.claims import Claim, check_claims, claim_lines
 from space_ti.sweep.stats import WILCOXON_ZERO_METHOD, paired_t_test, summarize, wilcoxon_signed_rank
 
 METHOD_ORDER = ("frontier", "mmpf", "alloc", "lane", "space", "random")
@@ -193,6 +194,11 @@ def markdown(doc: dict) -> str:
             lines.append(f"| {row['N']} | " + " | ".join(vals) + " |")
         lines.append("")
     lines += ["Notes:", ""] + [f"- {n}" for n in _notes()] + [""]
+    if doc.get("claims"):
+        lines += ["## The paper's claims", ""]
+        for line in claim_lines(doc["claims"]):
+            lines.append(f"  - {line.strip()}" if line.startswith(" ") else f"- {line}")
+        lines.append("")
     return "\n".join(lines)
 
 
@@ -281,9 +287,12 @@ def figure(doc: dict, png: Path, pdf: Path) -> None:
     plt.close(fig)
 
 
-def write_report(rows: list[dict], out_dir: Path) -> dict[str, Path]:
+def write_report(rows: list[dict], out_dir: Path) -> tuple[dict[str, Path], list[Claim]]:
+    """Every output file, and the paper's claims checked on the same numbers (also in the JSON and Markdown)."""
     doc = build(rows)
     doc["notes"] = _notes()
+    claims = check_claims(doc)
+    doc["claims"] = [c.as_dict() for c in claims]
     paths = {name: out_dir / name for name in OUTPUTS}
     for name, text in (("table1.md", markdown(doc)), ("table1.tex", latex(doc))):
         with atomic_path(paths[name]) as tmp:
@@ -293,7 +302,7 @@ def write_report(rows: list[dict], out_dir: Path) -> dict[str, Path]:
             csv.writer(fh).writerows(csv_rows(doc))
     write_json(paths["results.json"], _json_safe(doc))
     figure(doc, paths["fig1.png"], paths["fig1.pdf"])
-    return paths
+    return paths, claims
 
 
 def _json_safe(x):

@@ -1,0 +1,221 @@
+"""The paper's claims about Table I (its Results section), checked against a report's per-cell aggregates.
+
+`check_claims(build(rows))` returns one `Claim` per claim: whether it holds (None when the data cannot
+decide, e.g. a sweep without N = 64 or without one of the five methods) and, for every (dataset, N) it
+looked at, the numbers that decided it. Where the paper's prose says more than its table, the table wins:
+on the KTH floors lane is slightly safer than SPACE at a higher coverage time (the two are jointly
+Pareto-optimal there), so claim 1 asks the floors only that no method dominate SPACE.
+
+"The five" are the methods of Table I: frontier, MMPF, MinPos allocation, lane and SPACE; the random walk
+is not among them. Comparisons with frontier use the report's paired numbers (`space_vs_frontier`), which
+leave out pairs with a flagged run.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+HOMES, FLOORS = "HouseExpo", "KTH"       # dataset labels of the paper presets
+FIVE = ("frontier", "mmpf", "alloc", "lane", "space")
+CONGESTED_N = 64                        # the paper's "congested sizes": N >= 64, where the gain is defined
+GAIN_RANGE = (4.0, 17.1)                # Table I's gains: 4.0x (KTH, N = 256) to 17.1x (HouseExpo, N = 64)
+P_MAX = 0.001
+NO_MORE_SHARE = 0.90
+DELTA_PCT = 2.0
+SMALL_N = 16
+MMPF_RANGE = (1.5, 5.0)                 # the prose: 2.1-5.0x on the homes, 1.5-1.8x on the floors
+PATH_SPREAD = 0.05
+
+TEXTS = {
+    "1": f"On the {HOMES} homes SPACE has the lowest contact rate of the five methods at every N >= {CONGESTED_N}; "
+         f"on the {FLOORS} floors no method is both faster (lower mean T_cov) and safer (lower mean contact "
+         f"rate) than SPACE at N >= {CONGESTED_N}.",
+    "2": f"SPACE's safety gain over frontier is {GAIN_RANGE[0]:.1f}x to {GAIN_RANGE[1]:.1f}x at every N >= "
+         f"{CONGESTED_N}, each with paired t-test p < {P_MAX:g}.",
+    "3": f"SPACE has no more contacts than frontier on at least {100 * NO_MORE_SHARE:.0f} % of the (map, seed) pairs "
+         f"at every N >= {CONGESTED_N}, counting only pairs where either had a contact.",
+    "4": f"SPACE's coverage time is within ±{DELTA_PCT:g} % of frontier's (Δ) at every N >= {CONGESTED_N}, and "
+         f"SPACE is faster than frontier (Δ < 0) at N = {SMALL_N} on the {HOMES} homes.",
+    "5": f"MMPF's contact rate is {MMPF_RANGE[0]:.1f}x to {MMPF_RANGE[1]:.1f}x SPACE's at every N >= {CONGESTED_N}.",
+    "6": f"MinPos allocation and lane formation are safer than frontier (lower mean contact rate) at every "
+         f"N >= {CONGESTED_N}.",
+    "7": f"Path length per covered area is within {100 * PATH_SPREAD:.0f} % across the five methods "
+         f"((max - min) / min) at every N.",
+}
+
+
+@dataclass(frozen=True)
+class Claim:
+    id: str
+    text: str
+    holds: bool | None
+    checks: list[dict] = field(default_factory=list)   # {"dataset", "N", "holds", and the numbers}
+
+    def as_dict(self) -> dict:
+        return {"id": self.id, "text": self.text, "holds": self.holds, "checks": self.checks}
+
+
+def verdict(checks: list[dict]) -> bool | None:
+    """False if any check fails, else None if any cannot decide (or there is none), else True."""
+    states = [c["holds"] for c in checks]
+    if any(s is False for s in states):
+        return False
+    if not states or any(s is None for s in states):
+        return None
+    return True
+
+
+def _finite(x) -> bool:
+    return isinstance(x, (int, float)) and math.isfinite(x)
+
+
+def _rate(row: dict, m: str) -> float | None:
+    c = row["methods"].get(m)
+    v = c["contact_rate"]["mean"] if c else None
+    return v if _finite(v) else None
+
+
+def _mean(row: dict, m: str, key: str) -> float | None:
+    c = row["methods"].get(m)
+    v = c[key]["mean"] if c else None
+    return v if _finite(v) else None
+
+
+def _cmp(row: dict, key: str):
+    v = (row.get("space_vs_frontier") or {}).get(key)
+    return v if _finite(v) else None
+
+
+def _dataset(doc: dict, name: str) -> dict | None:
+    return next((ds for ds in doc["datasets"] if ds["dataset"] == name), None)
+
+
+def _rows(ds: dict | None, name: str, keep) -> list[tuple[dict, dict]]:
+    """(check stub, row) for the rows of `ds` whose N `keep` accepts; a stub that cannot decide when none."""
+    rows = [r for r in ds["rows"] if keep(r["N"])] if ds else []
+    if not rows:
+        return [({"dataset": name, "N": None, "holds": None, "missing": "not in the report"}, None)]
+    return [({"dataset": name, "N": r["N"]}, r) for r in rows]
+
+
+def _per_row(doc: dict, judge, datasets=None, keep=lambda n: n >= CONGESTED_N) -> list[dict]:
+    """judge(row) -> (holds, numbers) over the chosen rows of each dataset (every dataset by default)."""
+    checks = []
+    for name in datasets or [ds["dataset"] for ds in doc["datasets"]]:
+        for stub, row in _rows(_dataset(doc, name), name, keep):
+            if row is not None:
+                holds, numbers = judge(row)
+                stub = {**stub, "holds": holds, **numbers}
+            checks.append(stub)
+    return checks
+
+
+def _five_rates(row: dict) -> dict | None:
+    rates = {m: _rate(row, m) for m in FIVE}
+    return None if any(v is None for v in rates.values()) else rates
+
+
+def _lowest(row):
+    rates = _five_rates(row)
+    if rates is None:
+        return None, {"contact_rate": {m: _rate(row, m) for m in FIVE}}
+    return rates["space"] <= min(v for m, v in rates.items() if m != "space"), {"contact_rate": rates}
+
+
+def _undominated(row):
+    rates = _five_rates(row)
+    times = {m: _mean(row, m, "t_cov") for m in FIVE}
+    numbers = {"contact_rate": {m: _rate(row, m) for m in FIVE}, "t_cov": times}
+    if rates is None or any(v is None for v in times.values()):
+        return None, numbers
+    dominating = [m for m in FIVE if m != "space" and times[m] < times["space"] and rates[m] < rates["space"]]
+    return not dominating, {**numbers, "dominated_by": dominating}
+
+
+def _gain(row):
+    gain, p = _cmp(row, "gain"), _cmp(row, "p")
+    if gain is None or p is None:
+        return None, {"gain": gain, "p": p}
+    return GAIN_RANGE[0] <= gain <= GAIN_RANGE[1] and p < P_MAX, {"gain": gain, "p": p}
+
+
+def _no_more(row):
+    share = _cmp(row, "no_more_contacts")
+    numbers = {"no_more_contacts": share, "pairs_with_contact": _cmp(row, "pairs_with_contact")}
+    return (None if share is None else share >= NO_MORE_SHARE), numbers
+
+
+def _delta_within(row):
+    delta = _cmp(row, "delta_t_cov_pct")
+    return (None if delta is None else abs(delta) <= DELTA_PCT), {"delta_t_cov_pct": delta}
+
+
+def _faster(row):
+    delta = _cmp(row, "delta_t_cov_pct")
+    return (None if delta is None else delta < 0), {"delta_t_cov_pct": delta}
+
+
+def _mmpf_ratio(row):
+    mmpf, space = _rate(row, "mmpf"), _rate(row, "space")
+    if mmpf is None or not space:
+        return None, {"mmpf": mmpf, "space": space}
+    ratio = mmpf / space
+    return MMPF_RANGE[0] <= ratio <= MMPF_RANGE[1], {"mmpf": mmpf, "space": space, "ratio": ratio}
+
+
+def _safer_than_frontier(row):
+    rates = {m: _rate(row, m) for m in ("frontier", "alloc", "lane")}
+    if any(v is None for v in rates.values()):
+        return None, {"contact_rate": rates}
+    return rates["alloc"] < rates["frontier"] and rates["lane"] < rates["frontier"], {"contact_rate": rates}
+
+
+def _path_spread(row):
+    paths = {m: _mean(row, m, "path_per_area") for m in FIVE}
+    if any(v is None for v in paths.values()) or min(paths.values()) <= 0:
+        return None, {"path_per_area": paths}
+    spread = (max(paths.values()) - min(paths.values())) / min(paths.values())
+    return spread <= PATH_SPREAD, {"path_per_area": paths, "spread": spread}
+
+
+def check_claims(doc: dict, homes: str = HOMES, floors: str = FLOORS) -> list[Claim]:
+    """The seven claims on a report document (`space_ti.sweep.report.build`). Claims 1 and 4 name the homes
+    and floors datasets; the others hold for every dataset in the document."""
+    checks = {
+        "1": _per_row(doc, _lowest, [homes]) + _per_row(doc, _undominated, [floors]),
+        "2": _per_row(doc, _gain),
+        "3": _per_row(doc, _no_more),
+        "4": _per_row(doc, _delta_within) + _per_row(doc, _faster, [homes], keep=lambda n: n == SMALL_N),
+        "5": _per_row(doc, _mmpf_ratio),
+        "6": _per_row(doc, _safer_than_frontier),
+        "7": _per_row(doc, _path_spread, keep=lambda n: True),
+    }
+    return [Claim(cid, TEXTS[cid], verdict(c), c) for cid, c in checks.items()]
+
+
+def _fmt(v) -> str:
+    if isinstance(v, dict):
+        return "{" + ", ".join(f"{k} {_fmt(x)}" for k, x in v.items()) + "}"
+    if isinstance(v, list):
+        return "[" + ", ".join(map(str, v)) + "]"
+    if isinstance(v, float):
+        return f"{v:.3g}"
+    return "--" if v is None else str(v)
+
+
+STATE = {True: "holds", False: "FAILS", None: "undecided"}
+
+
+def claim_lines(claims: list[Claim | dict]) -> list[str]:
+    """Plain text, one line per claim and one per check under it."""
+    lines = []
+    for c in claims:
+        c = c.as_dict() if isinstance(c, Claim) else c
+        lines.append(f"({c['id']}) {STATE[c['holds']]}: {c['text']}")
+        for chk in c["checks"]:
+            numbers = ", ".join(v if k == "missing" else f"{k} {_fmt(v)}" for k, v in chk.items()
+                                if k not in ("dataset", "N", "holds"))
+            where = chk["dataset"] if chk["N"] is None else f"{chk['dataset']} N={chk['N']}"
+            lines.append(f"    {where}: {STATE[chk['holds']]}; {numbers}")
+    return lines
