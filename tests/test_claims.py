@@ -112,6 +112,7 @@ def test_undecided_without_the_cells_a_claim_needs():
         ds["rows"] = [r for r in ds["rows"] if r["N"] < 64]
     got = holds(doc)
     assert all(got[c] is None for c in "123456") and got["7"] is True
+    assert "    KTH: undecided; no N >= 64 in the report" in claim_lines(check_claims(doc))
     # Without one of the five the homes' ranking cannot be decided; a failing part still decides the claim.
     doc = paper_doc()
     del row(doc, "HouseExpo", 128)["methods"]["alloc"]

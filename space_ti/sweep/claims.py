@@ -91,19 +91,24 @@ def _dataset(doc: dict, name: str) -> dict | None:
     return next((ds for ds in doc["datasets"] if ds["dataset"] == name), None)
 
 
-def _rows(ds: dict | None, name: str, keep) -> list[tuple[dict, dict]]:
+def _rows(ds: dict | None, name: str, wanted: str, keep) -> list[tuple[dict, dict | None]]:
     """(check stub, row) for the rows of `ds` whose N `keep` accepts; a stub that cannot decide when none."""
     rows = [r for r in ds["rows"] if keep(r["N"])] if ds else []
     if not rows:
-        return [({"dataset": name, "N": None, "holds": None, "missing": "not in the report"}, None)]
+        why = f"no {wanted} in the report" if ds else "not in the report"
+        return [({"dataset": name, "N": None, "holds": None, "missing": why}, None)]
     return [({"dataset": name, "N": r["N"]}, r) for r in rows]
 
 
-def _per_row(doc: dict, judge, datasets=None, keep=lambda n: n >= CONGESTED_N) -> list[dict]:
-    """judge(row) -> (holds, numbers) over the chosen rows of each dataset (every dataset by default)."""
+CONGESTED = (f"N >= {CONGESTED_N}", lambda n: n >= CONGESTED_N)
+
+
+def _per_row(doc: dict, judge, datasets=None, sizes=CONGESTED) -> list[dict]:
+    """judge(row) -> (holds, numbers) over the rows of each dataset (every dataset by default) whose N
+    `sizes` = (description, predicate) accepts."""
     checks = []
     for name in datasets or [ds["dataset"] for ds in doc["datasets"]]:
-        for stub, row in _rows(_dataset(doc, name), name, keep):
+        for stub, row in _rows(_dataset(doc, name), name, *sizes):
             if row is not None:
                 holds, numbers = judge(row)
                 stub = {**stub, "holds": holds, **numbers}
@@ -186,10 +191,10 @@ def check_claims(doc: dict, homes: str = HOMES, floors: str = FLOORS) -> list[Cl
         "1": _per_row(doc, _lowest, [homes]) + _per_row(doc, _undominated, [floors]),
         "2": _per_row(doc, _gain),
         "3": _per_row(doc, _no_more),
-        "4": _per_row(doc, _delta_within) + _per_row(doc, _faster, [homes], keep=lambda n: n == SMALL_N),
+        "4": _per_row(doc, _delta_within) + _per_row(doc, _faster, [homes], (f"N = {SMALL_N}", lambda n: n == SMALL_N)),
         "5": _per_row(doc, _mmpf_ratio),
         "6": _per_row(doc, _safer_than_frontier),
-        "7": _per_row(doc, _path_spread, keep=lambda n: True),
+        "7": _per_row(doc, _path_spread, sizes=("swarm size", lambda n: True)),
     }
     return [Claim(cid, TEXTS[cid], verdict(c), c) for cid, c in checks.items()]
 
