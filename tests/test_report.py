@@ -16,7 +16,7 @@ from hypothesis import strategies as st
 from scipy import stats
 
 from space_ti.sweep.db import Store, result_row
-from space_ti.sweep.report import build, markdown, write_report
+from space_ti.sweep.report import build, flagged, markdown, write_report
 from space_ti.sweep.stats import WILCOXON_ZERO_METHOD, paired_t_test, summarize, t_quantile, wilcoxon_signed_rank
 
 
@@ -159,6 +159,10 @@ def test_flagged_runs_counted_and_left_out_of_the_comparison():
     assert cmp_["delta_t_cov_pct"] == pytest.approx(100 * (925 - 900) / 900)
     md = markdown(build(rows))
     assert "| 0/17 | 4/17 |" in md    # censored, flagged at N = 64
+    # The window is the stored run's own: 10 s at 0.1 s ticks is 100 ticks.
+    longer = dict(row("space", 64, "c", 3, 9.0, 80), config=json.dumps({"startup_window": 10.0, "future_key": 1}))
+    assert flagged(longer) and not flagged(row("space", 64, "c", 3, 9.0, 80))
+    assert not flagged(row("space", 16, "a", 1, 0.0, None, ticks=15000))
 
 
 def test_no_more_contacts_counts_only_pairs_with_a_contact():

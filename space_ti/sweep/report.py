@@ -40,7 +40,9 @@ def flagged(row: dict) -> bool:
     """Covered at placement (T_cov = 0) or inside the start-up window: no contact of the run was counted."""
     if row["censored"]:
         return False
-    startup = SimConfig.from_dict(json.loads(row["config"]), "stored run").startup_ticks
+    # Only the two parameters that define the window: a database may hold keys this version does not know.
+    stored = json.loads(row["config"])
+    startup = SimConfig(**{k: stored[k] for k in ("startup_window", "tick") if k in stored}).startup_ticks
     return row["t_cov"] <= startup
 
 
@@ -163,7 +165,8 @@ def _notes() -> list[str]:
              "SPACE T_cov: mean ticks to the coverage target; Δ: its difference from frontier on the same "
              "(map, seed) pairs (negative is faster); gain: frontier contact rate / SPACE contact rate; "
              "p: two-sided paired t-test of the contact rates on those pairs; W p: two-sided paired Wilcoxon "
-             f"signed-rank test of the same pairs, pairs with equal rates dropped (zero_method={WILCOXON_ZERO_METHOD!r}); "
+             "signed-rank test of the same pairs, pairs with equal rates dropped "
+             f"(zero_method={WILCOXON_ZERO_METHOD!r}); "
              "≤: share of the pairs where either had a contact in which SPACE has no more contacts than frontier.",
              "Censored: runs that did not reach the coverage target within max_time; their T_cov counts as the "
              "ticks run, a lower bound, so means that include them understate the coverage time.",
@@ -180,8 +183,8 @@ def markdown(doc: dict) -> str:
         if ds["configurations"] > 1:
             # A database can hold sweeps of several parameter sets; averaging across them would mislead.
             lines += [f"**Warning: these runs mix {ds['configurations']} different configurations.**", ""]
-        head = ["N"] + [LABELS.get(m, m) for m in methods] + ["SPACE T_cov", "Δ", "gain", "p", "W p", "≤", "censored",
-                                                              "flagged"]
+        head = ["N"] + [LABELS.get(m, m) for m in methods] + ["SPACE T_cov", "Δ", "gain", "p", "W p", "≤",
+                                                              "censored", "flagged"]
         lines += ["| " + " | ".join(head) + " |", "|" + "---:|" * len(head)]
         for row in ds["rows"]:
             cells = [str(row["N"])] + _cells(row, methods, lambda s: f"**{s}**", " ± ") + _space_cells(row)
