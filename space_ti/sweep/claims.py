@@ -205,7 +205,7 @@ def _fmt(v) -> str:
     if isinstance(v, list):
         return "[" + ", ".join(map(str, v)) + "]"
     if isinstance(v, float):
-        return f"{v:.3g}"
+        return f"{v:.0f}" if abs(v) >= 1000 else f"{v:.3g}"
     return "--" if v is None else str(v)
 
 
