@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 import os
 import subprocess
+import sys
 from pathlib import Path
 
 import cv2
@@ -141,6 +142,65 @@ def test_ros_door_stays_open(tmp_path, cell):
     assert abs(p.width_m - 2 * cell - 6.0) < 2 * cell
 
 
+def slit_rooms_image(slit_px: int) -> np.ndarray:
+    """Two 3 x 3 m rooms at 1 cm/px behind a 0.2 m wall with a slit of slit_px pixels: at 0.1 m cells a
+    25-pixel slit leaves two free cells, one free component but too narrow for the robot's 0.17 m body."""
+    img = np.zeros((320, 640), np.uint8)
+    img[10:310, 10:630] = 255
+    img[:, 310:330] = 0
+    img[100:100 + slit_px, 310:330] = 255
+    return img
+
+
+def test_ros_slit_narrower_than_the_robot_gets_a_door(tmp_path):
+    y = write_ros(tmp_path, slit_rooms_image(25))
+    p = load_map(y)
+    assert (p.doors_carved, p.gap_doors_carved) == (0, 1) and n_components(p.occ) == 1
+    d = describe(p)
+    assert (d["doors_carved"], d["gap_doors_carved"]) == (0, 1)
+    # Both rooms are ground truth now; without the door the far room (half the free space) was dropped.
+    assert d["reachable_m2"] > 0.95 * d["free_m2"] and d["free_m2"] > 17.0
+    # A body small enough for the slit needs no door, and the map keeps the hash it had before gap doors.
+    thin = load_map(y, robot_radius=0.04)
+    assert thin.gap_doors_carved == 0 and thin.content_hash != p.content_hash
+    assert load_map(y, robot_radius=0.03).content_hash == thin.content_hash
+
+
+def test_ros_small_pocket_behind_a_slit_stays_closed(tmp_path):
+    img = slit_rooms_image(25)
+    img[10:310, 330:630] = 0
+    img[60:150, 330:420] = 255            # 0.9 x 0.9 m behind the slit: under MIN_ROOM_M2, no door
+    p = load_map(write_ros(tmp_path, img))
+    assert p.gap_doors_carved == 0
+
+
+def test_maps_info_counts_doors_by_rule(tmp_path):
+    y = write_ros(tmp_path, slit_rooms_image(25))
+    res = subprocess.run([sys.executable, "-m", "space_ti.cli", "maps", "info", str(y)], capture_output=True,
+                         text=True, timeout=120)
+    assert res.returncode == 0, res.stderr
+    assert "doors_carved: 0\n" in res.stdout and "gap_doors_carved: 1\n" in res.stdout
+
+
+def test_real_kth_floor_behind_slits_regained():
+    """0510034691_Layout1: before gap doors 84 % of its free space was cut off behind slits (94 of 600 m^2
+    reachable)."""
+    p = load_map(real("kth/osu_gazebo_worlds/0510034691_Layout1.world"), scale=0.5)
+    d = describe(p)
+    assert p.gap_doors_carved >= 1 and d["reachable_m2"] > 0.95 * d["free_m2"]
+
+
+def test_paper_presets_follow_their_selection_rule():
+    """The presets' map lists are what their rules choose from the maps as loading carves them today."""
+    from space_ti.scenes.selection import select
+    from space_ti.sweep.preset import load_preset
+
+    real("kth/osu_gazebo_worlds/50010539.world")
+    for name, (passing, chosen) in select(MAPS).items():
+        assert list(load_preset(name).maps) == [m.spec for m in chosen], name
+        assert all(m.reachable_fraction >= 0.95 for m in passing)
+
+
 def test_ros_orientation_and_unknown(tmp_path):
     img = np.zeros((300, 300), np.uint8)
     img[10:150, 10:290] = 255            # top of the image: large y
@@ -167,6 +227,24 @@ def test_ros_negate_and_comments(tmp_path):
     assert abs(p.width_m - 2 * p.cell - 9.0) < 0.25
 
 
+@pytest.mark.parametrize("meta", [
+    # A '#' inside quotes is part of the value, not a comment.
+    "image: 'room #2.png'   # the scan of room 2\nresolution: 0.05\norigin: [0.0, 0.0, 0.0]\nnegate: 0\n",
+    # The whole document as one flow map, as some map savers write it.
+    "{image: 'room #2.png', resolution: 0.05, origin: [0.0, 0.0, 0.0], negate: 0, free_thresh: 0.196}\n",
+    # Block lists and YAML's other number forms.
+    "image: \"room #2.png\"\nresolution: 5.0e-2\norigin:\n  - 0.0\n  - 0.0\n  - 0.0\nnegate: false\n",
+])
+def test_ros_yaml_syntax(tmp_path, meta):
+    img = np.zeros((200, 200), np.uint8)
+    img[10:190, 10:190] = 255
+    cv2.imwrite(str(tmp_path / "room #2.png"), img)
+    y = tmp_path / "m.yaml"
+    y.write_text(meta)
+    p = load_map(y)
+    assert abs(p.width_m - 2 * p.cell - 9.0) < 0.25
+
+
 def test_ros_outside_free_is_removed(tmp_path):
     img = np.full((400, 400), 254, np.uint8)
     cv2.rectangle(img, (100, 100), (300, 300), 0, 2)
@@ -182,6 +260,7 @@ def test_ros_outside_free_is_removed(tmp_path):
     ("noimage", "without 'image'"),
     ("badres", "'resolution'"),
     ("notkv", "not 'key: value'"),
+    ("badyaml", "not valid YAML at line 3: expected ',' or ']'"),
 ])
 def test_ros_broken(tmp_path, case, msg):
     y = tmp_path / "map.yaml"
@@ -199,6 +278,8 @@ def test_ros_broken(tmp_path, case, msg):
     elif case == "badres":
         cv2.imwrite(str(tmp_path / "x.png"), np.full((20, 20), 255, np.uint8))
         y.write_text("image: x.png\nresolution: abc\n")
+    elif case == "badyaml":
+        y.write_text("image: x.png\nresolution: [0.05\n")
     else:
         y.write_text("image x.png\n")
     with pytest.raises(SpaceError, match=msg) as e:
