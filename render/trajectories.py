@@ -44,43 +44,67 @@ def check_ticks(ticks: list[int]) -> list[int]:
 
 
 def run_methods(plan, methods: list[str], robots: int, ticks: list[int], seed: int, config,
-                threads: int | None = None, progress: bool = True) -> list[MethodRun]:
+                threads: int | None = None, progress: bool = True, workers: int = 1) -> list[MethodRun]:
+    """One run per method, same seed. With `workers` > 1 the rows run at once in spawned worker processes
+    of one Taichi thread each; a run does not depend on its thread count, so the rows are the same."""
     from tqdm import tqdm
 
     from space_ti.scenes import Scene
-    from space_ti.simulation import Simulation
 
     ticks = check_ticks(ticks)
     # The figure needs every instant simulated, even past the run's censoring time.
     if ticks[-1] > config.max_ticks:
         config = config.replace(max_time=ticks[-1] * config.tick)
-    scenes = [Scene(plan, m, robots) for m in methods]  # every method name is checked before any work
-    runs = []
+    for m in methods:  # every method name is checked before any work
+        Scene(plan, m, robots)
     bar = tqdm(total=len(methods) * ticks[-1], unit="tick", disable=not progress, file=sys.stderr,
                desc="simulating")
-    for scene in scenes:
-        bar.set_postfix_str(scene.method)
-        # Poses are sampled tick by tick rather than recorded in the kernel: a launch is cheap next to a
-        # tick of hundreds of robots, and the runs then share compiled kernels with every other command.
-        sim = Simulation(scene, config, seed, stop_at_target=False, threads=threads)
-        try:
-            poses = np.empty((ticks[-1] + 1, robots, 2), np.float32)
-            poses[0] = sim.positions(0)
-            known, cover = [], []
-            for t in ticks:
-                while sim.ticks_done < t:
-                    sim.step(1)
-                    poses[sim.ticks_done] = sim.positions(0)
-                    if sim.ticks_done % 100 == 0:
-                        bar.update(100)
-                known.append(sim.known_map(0).copy())
-                cover.append(sim.coverage(0))
-            bar.update(ticks[-1] - ticks[-1] // 100 * 100)
-            runs.append(MethodRun(scene.method, ticks, known, cover, poses))
-        finally:
-            sim.close()
-    bar.close()
-    return runs
+    try:
+        if workers > 1 and len(methods) > 1:
+            from space_ti.sweep.runner import worker_lanes
+
+            with worker_lanes(min(workers, len(methods))) as lanes:
+                futures = [lanes[k % len(lanes)].submit(run_method, plan, m, robots, ticks, seed, config, 1)
+                           for k, m in enumerate(methods)]
+                runs = []
+                for fut in futures:
+                    runs.append(fut.result())
+                    bar.update(ticks[-1])
+                return runs
+        runs = []
+        for m in methods:
+            bar.set_postfix_str(m)
+            runs.append(run_method(plan, m, robots, ticks, seed, config, threads, bar.update))
+        return runs
+    finally:
+        bar.close()
+
+
+def run_method(plan, method: str, robots: int, ticks: list[int], seed: int, config, threads: int | None = None,
+               advanced=lambda n: None) -> MethodRun:
+    """One row: the method run to the last instant, every position kept; `advanced(n)` hears of n more ticks."""
+    from space_ti.scenes import Scene
+    from space_ti.simulation import Simulation
+
+    # Poses are sampled tick by tick rather than recorded in the kernel: a launch is cheap next to a
+    # tick of hundreds of robots, and the runs then share compiled kernels with every other command.
+    sim = Simulation(Scene(plan, method, robots), config, seed, stop_at_target=False, threads=threads)
+    try:
+        poses = np.empty((ticks[-1] + 1, robots, 2), np.float32)
+        poses[0] = sim.positions(0)
+        known, cover = [], []
+        for t in ticks:
+            while sim.ticks_done < t:
+                sim.step(1)
+                poses[sim.ticks_done] = sim.positions(0)
+                if sim.ticks_done % 100 == 0:
+                    advanced(100)
+            known.append(sim.known_map(0).copy())
+            cover.append(sim.coverage(0))
+        advanced(ticks[-1] % 100)
+        return MethodRun(method, ticks, known, cover, poses)
+    finally:
+        sim.close()
 
 
 def ink_per_pass(densities: list[np.ndarray]) -> float:

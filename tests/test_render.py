@@ -147,6 +147,23 @@ def test_runs_capture_the_map_growing_and_the_whole_path(runs):
         assert run.coverage[0] < run.coverage[2]
 
 
+def test_rows_run_in_worker_processes_give_the_same_figure(plan, runs, tmp_path):
+    from space_ti.render.trajectories import panel_images, run_methods, save_grid
+
+    parallel = run_methods(plan, ["frontier", "space"], ROBOTS, [20, 60, 100], 1, CONFIG, progress=False,
+                           workers=2)
+    for a, b in zip(runs, parallel):
+        assert a.method == b.method and a.coverage == b.coverage
+        assert np.array_equal(a.poses, b.poses) and all(np.array_equal(x, y) for x, y in zip(a.known, b.known))
+    ppc = 200 / plan.occ.shape[1]
+    images = []
+    for name, rows in (("serial", runs), ("parallel", parallel)):
+        save_grid(panel_images(rows, plan, ppc, CONFIG.robot_radius), ["Frontier", "SPACE"],
+                  ["t = 20", "t = 60", "t = 100"], tmp_path / f"{name}.png", ppc / plan.cell)
+        images.append(cv2.imread(str(tmp_path / f"{name}.png")))
+    assert images[0].shape == images[1].shape and np.array_equal(images[0], images[1])
+
+
 @pytest.mark.parametrize("suffix", [".png", ".pdf", ".svg"])
 def test_grid_figure_has_rows_by_columns_equal_panels(plan, runs, tmp_path, suffix):
     from space_ti.render.trajectories import panel_images, save_grid

@@ -61,6 +61,8 @@ def _common(q, preset: bool) -> None:
                    help="pixels per panel across (default 640)")
     q.add_argument("--width-in", type=float, default=None if preset else 7.0, metavar="IN",
                    help="printed figure width in inches; fonts are sized for it (default 7)")
+    q.add_argument("--workers", type=positive_int, default=None, metavar="K",
+                   help="rows simulated at once, each in its own process (default: one per core)")
     add_config_args(q)
     q.add_argument("-o", "--out", required=True, metavar="fig.png", help=".png, .pdf or .svg")
     q.set_defaults(func=main, preset=None)
@@ -115,6 +117,7 @@ def main(args) -> int:
     from space_ti.io import check_writable
     from space_ti.render.trajectories import DISPLAY, check_ticks, panel_images, run_methods, save_grid
     from space_ti.scenes import make_plan
+    from space_ti.sweep.runner import default_workers
 
     check_writable(args.out)
     if Path(args.out).suffix.lower() not in (".png", ".pdf", ".svg"):
@@ -153,7 +156,8 @@ def main(args) -> int:
     if not width_in > 0:
         raise SpaceError(f"--width-in: must be positive, got {width_in}")
     t0 = time.perf_counter()
-    runs = run_methods(plan, methods, robots, ticks, seed, config, args.threads)
+    runs = run_methods(plan, methods, robots, ticks, seed, config, args.threads,
+                       workers=args.workers or default_workers())
     t1 = time.perf_counter()
     ppc = panel_width / plan.occ.shape[1]
     grid = panel_images(runs, plan, ppc, config.robot_radius)

@@ -8,6 +8,7 @@ import os
 import signal
 import sys
 import time
+from contextlib import contextmanager
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass
@@ -122,13 +123,29 @@ class _Groups:
         return task
 
 
-def _local(todo: list[Task], workers: int, consume) -> None:
+@contextmanager
+def worker_lanes(count: int):
+    """`count` single-process pools of spawned workers with one Taichi thread each, so the caller decides
+    which worker runs which task. Leaving the block by an exception terminates the tasks in flight."""
     ctx = multiprocessing.get_context("spawn")  # Taichi hangs in a child forked after ti.init
-    # One single-process pool per worker, so the driver decides which worker runs which task.
     lanes = [ProcessPoolExecutor(max_workers=1, mp_context=ctx, initializer=init_worker)
-             for _ in range(max(1, min(workers, len(todo))))]
+             for _ in range(max(1, count))]
     clean = False
     try:
+        yield lanes
+        clean = True
+    finally:
+        for pool in lanes:
+            if not clean:
+                # An interrupted caller must not wait for the tasks in flight: their results would be
+                # dropped anyway. ProcessPoolExecutor has no public terminate (before Python 3.14).
+                for proc in list(getattr(pool, "_processes", {}).values()):
+                    proc.terminate()
+            pool.shutdown(wait=True, cancel_futures=True)
+
+
+def _local(todo: list[Task], workers: int, consume) -> None:
+    with worker_lanes(min(workers, len(todo))) as lanes:
         groups = _Groups(todo)
         last_key: list = [None] * len(lanes)
         running: dict = {}  # future -> lane
@@ -151,15 +168,6 @@ def _local(todo: list[Task], workers: int, consume) -> None:
                     raise SpaceError("a worker process died (out of memory?); finished runs are stored, "
                                      "rerun the same command to resume") from None
                 consume(running_tasks.pop(lane), out)
-        clean = True
-    finally:
-        for pool in lanes:
-            if not clean:
-                # An interrupted sweep must not wait for the tasks in flight: their results would be
-                # dropped anyway. ProcessPoolExecutor has no public terminate (before Python 3.14).
-                for proc in list(getattr(pool, "_processes", {}).values()):
-                    proc.terminate()
-            pool.shutdown(wait=True, cancel_futures=True)
 
 
 def _dask(todo: list[Task], workers: int, scheduler: str | None, consume) -> None:
