@@ -8,6 +8,7 @@ channel order; only file writers convert to BGR.
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 
@@ -71,13 +72,15 @@ def overlay_field(sim, name: str, env: int = 0) -> np.ndarray:
 
 
 def map_layer(occ: np.ndarray, known: np.ndarray | None, px_per_cell: float) -> np.ndarray:
-    """Walls dark, explored free white, unexplored grey, scaled so a cell is px_per_cell pixels.
+    """Walls dark, explored free white, unexplored grey, scaled so a cell is px_per_cell pixels."""
+    return scale_cells(map_cells(occ, known), px_per_cell)
+
+
+def map_cells(occ: np.ndarray, known: np.ndarray | None, walls: np.ndarray | None = None) -> np.ndarray:
+    """One colour per cell, image rows top down (`walls`: `wall_cells(occ)`, if the caller keeps it).
 
     Only obstacle cells near free space are drawn as walls; the rest (the outside, solid blocks) is
     pale, so the building's outline reads as lines rather than as black masses.
-
-    Cells are enlarged by whole pixels (crisp edges) and, for a fractional scale, area-averaged down, so
-    edges stay sharp without aliasing.
     """
     img = np.empty(occ.shape + (3,), np.uint8)
     img[:] = UNKNOWN
@@ -86,16 +89,53 @@ def map_layer(occ: np.ndarray, known: np.ndarray | None, px_per_cell: float) -> 
     else:
         img[known == 1] = FREE
     img[occ == 1] = SOLID
-    img[wall_cells(occ)] = WALL
-    img = img[::-1]
-    H, W = occ.shape
+    img[wall_cells(occ) if walls is None else walls] = WALL
+    return img[::-1]
+
+
+def scale_cells(img: np.ndarray, px_per_cell: float) -> np.ndarray:
+    """Cells enlarged by whole pixels (crisp edges) and, for a fractional scale, area-averaged down, so
+    edges stay sharp without aliasing."""
+    H, W = img.shape[:2]
     out = (max(1, int(round(W * px_per_cell))), max(1, int(round(H * px_per_cell))))
+    block = block_scale(px_per_cell)
+    if block is not None:
+        return np.ascontiguousarray(scale_blocks(img, *block)[: out[1], : out[0]])
     k = max(1, int(math.ceil(px_per_cell - 1e-9)))
     if k > 1:
         img = cv2.resize(img, (W * k, H * k), interpolation=cv2.INTER_NEAREST)
     if img.shape[1] != out[0] or img.shape[0] != out[1]:
         img = cv2.resize(img, out, interpolation=cv2.INTER_AREA)
     return np.ascontiguousarray(img)
+
+
+def block_scale(px_per_cell: float, most: int = 4) -> tuple[int, int] | None:
+    """(k, m) with px_per_cell = k / m for blocks of m <= `most` cells, if there are such: m cells are then
+    exactly k pixels, so a block of the map scales on its own to what it is in the whole picture."""
+    for m in range(1, most + 1):
+        k = round(px_per_cell * m)
+        if k >= 1 and abs(k - px_per_cell * m) < 1e-9:
+            return k, m
+    return None
+
+
+def scale_blocks(img: np.ndarray, k: int, m: int) -> np.ndarray:
+    """Cells k times enlarged, then each m x m block of them averaged to one pixel; edge cells are
+    repeated to fill the last blocks, so the result can be wider than the picture by up to k - 1 pixels."""
+    if k > 1:
+        img = cv2.resize(img, (img.shape[1] * k, img.shape[0] * k), interpolation=cv2.INTER_NEAREST)
+    if m == 1:
+        return img
+    img = cv2.copyMakeBorder(img, 0, -img.shape[0] % m, 0, -img.shape[1] % m, cv2.BORDER_REPLICATE)
+    return cv2.resize(img, (img.shape[1] // m, img.shape[0] // m), interpolation=cv2.INTER_AREA)
+
+
+def block_fit(shape: tuple[int, int], max_w: int, max_h: int | None = None) -> float:
+    """The largest k / m pixels per cell (m <= 4) at which a (H, W) grid fits, so that its map layer can
+    be scaled block by block (`block_scale`)."""
+    s = fit_scale(shape, max_w, max_h)
+    fits = [math.floor(s * m + 1e-9) / m for m in range(1, 5) if s * m + 1e-9 >= 1]
+    return max(fits) if fits else s
 
 
 def wall_cells(occ: np.ndarray) -> np.ndarray:
@@ -114,17 +154,78 @@ def to_pixels(xy: np.ndarray, cell: float, px_per_cell: float, height_px: int) -
 
 def draw_robots(img: np.ndarray, xy_px: np.ndarray, theta: np.ndarray | None, radius_px: float,
                 color=ROBOT) -> None:
-    """Disks at the robots' sub-pixel positions, with a heading mark when a disk is big enough to show one."""
-    f = 1 << SUB
-    r = max(1, int(round(radius_px * f)))
-    pts = np.round(xy_px * f).astype(np.int64)
+    """Disks at the robots' sub-pixel positions, with a heading mark when a disk is big enough to show one.
+
+    Each robot is a sprite drawn beforehand for its position's quarter pixel (and heading, in HEADINGS
+    steps), blended in with the robots whose sprites cannot overlap it, all at once: a live frame of
+    thousands of robots cannot afford two OpenCV calls from Python per robot. Robots are split by a
+    checkerboard of sprite-sized tiles and their rank within a tile; groups are blended one after the other.
+    """
+    if not len(xy_px):
+        return
     mark = theta is not None and radius_px >= 3
-    for k, (x, y) in enumerate(pts):
-        cv2.circle(img, (int(x), int(y)), r, color, -1, cv2.LINE_AA, SUB)
-        if mark:
-            a = float(theta[k])
-            tip = (int(x + math.cos(a) * r * 0.95), int(y - math.sin(a) * r * 0.95))
-            cv2.line(img, (int(x), int(y)), tip, HEADING, max(1, int(radius_px / 3)), cv2.LINE_AA, SUB)
+    keep, premult, c = robot_sprites(float(radius_px), mark, tuple(color))
+    S = keep.shape[1]
+    H, W = img.shape[:2]
+    q = np.round(np.asarray(xy_px, np.float64) * SPRITE_STEPS).astype(np.int64)
+    frac = q % SPRITE_STEPS
+    sprite = frac[:, 1] * SPRITE_STEPS + frac[:, 0]
+    if mark:
+        turn = np.round(np.asarray(theta, np.float64) * (HEADINGS / (2 * math.pi))).astype(np.int64) % HEADINGS
+        sprite = sprite * HEADINGS + turn
+    # Top-left corner of each sprite in a canvas padded by S on every side, so no sprite leaves it.
+    corner = np.clip(q // SPRITE_STEPS - c + S, 0, np.array([W + S, H + S]))
+    tile = corner // S
+    cell = tile[:, 1] * (W // S + 3) + tile[:, 0]
+    order = np.argsort(cell, kind="stable")
+    rank = np.empty_like(order)
+    rank[order] = np.arange(len(order)) - np.searchsorted(cell[order], cell[order])
+    group = rank * 4 + (tile[:, 1] % 2) * 2 + tile[:, 0] % 2
+    canvas = cv2.copyMakeBorder(img, S, S, S, S, cv2.BORDER_CONSTANT)
+    span = np.arange(S)
+    for g in np.unique(group):
+        members = np.flatnonzero(group == g)
+        ys = (corner[members, 1][:, None] + span)[:, :, None]
+        xs = (corner[members, 0][:, None] + span)[:, None, :]
+        k = sprite[members]
+        canvas[ys, xs] = np.minimum(canvas[ys, xs] * keep[k] + premult[k] + 0.5, 255).astype(np.uint8)
+    img[:] = canvas[S:S + H, S:S + W]
+
+
+SPRITE_STEPS = 4  # sub-pixel positions per pixel, in x and in y, that robot sprites are drawn for
+HEADINGS = 64  # heading marks are drawn in this many directions
+
+
+@functools.lru_cache(maxsize=8)
+def robot_sprites(radius_px: float, mark: bool, color: tuple) -> tuple[np.ndarray, np.ndarray, int]:
+    """A robot drawn at each quarter-pixel offset (and heading), as (K, S, S, 3) float32 transmittance and
+    premultiplied colour, and the sprite pixel c the robot's pixel falls on.
+
+    Each is drawn with OpenCV's anti-aliasing over black and over white: the difference is what shows
+    through, the drawing over black what is added."""
+    f = 1 << SUB
+    c = int(math.ceil(radius_px)) + 1
+    S = 2 * c + 1
+    r = max(1, int(round(radius_px * f)))
+    turns = HEADINGS if mark else 1
+    keep = np.empty((SPRITE_STEPS, SPRITE_STEPS, turns, S, S, 3), np.float32)
+    premult = np.empty_like(keep)
+    for fy in range(SPRITE_STEPS):
+        for fx in range(SPRITE_STEPS):
+            x, y = int(round((c + fx / SPRITE_STEPS) * f)), int(round((c + fy / SPRITE_STEPS) * f))
+            for h in range(turns):
+                over = []
+                for background in (0, 255):
+                    canvas = np.full((S, S, 3), background, np.uint8)
+                    cv2.circle(canvas, (x, y), r, color, -1, cv2.LINE_AA, SUB)
+                    if mark:
+                        a = 2 * math.pi * h / HEADINGS
+                        tip = (int(x + math.cos(a) * r * 0.95), int(y - math.sin(a) * r * 0.95))
+                        cv2.line(canvas, (x, y), tip, HEADING, max(1, int(radius_px / 3)), cv2.LINE_AA, SUB)
+                    over.append(canvas.astype(np.float32))
+                keep[fy, fx, h] = (over[1] - over[0]) / 255
+                premult[fy, fx, h] = over[0]
+    return keep.reshape(-1, S, S, 3), premult.reshape(-1, S, S, 3), c
 
 
 def ink(img: np.ndarray, density: np.ndarray, per_pass: float = 0.4, color=INK) -> np.ndarray:
@@ -149,9 +250,11 @@ def blend_overlay(img: np.ndarray, values: np.ndarray, mask: np.ndarray, name: s
     rgb = cv2.cvtColor(cv2.applyColorMap((t * 255).astype(np.uint8), ov.colormap), cv2.COLOR_BGR2RGB)
     a = (0.85 * t if ov.alpha_by_value else np.full_like(t, 0.7)) * ok
     H, W = img.shape[:2]
-    rgb = cv2.resize(rgb[::-1], (W, H), interpolation=cv2.INTER_NEAREST).astype(np.float32)
-    a = cv2.resize(a[::-1].astype(np.float32), (W, H), interpolation=cv2.INTER_NEAREST)[..., None]
-    img[:] = np.clip(img * (1 - a) + rgb * a + 0.5, 0, 255).astype(np.uint8)
+    rgb = cv2.resize(rgb[::-1], (W, H), interpolation=cv2.INTER_NEAREST)
+    a = cv2.resize(a[::-1].astype(np.float32), (W, H), interpolation=cv2.INTER_NEAREST)
+    # OpenCV's weighted blend, a pass of vector code over the picture where numpy's float arithmetic
+    # takes several, is the cost of a live frame with an overlay.
+    img[:] = cv2.blendLinear(img, rgb, 1.0 - a, a)
     return lo, hi
 
 
@@ -251,7 +354,11 @@ class Picture:
 
 
 def compose(p: Picture, px_per_cell: float) -> np.ndarray:
-    img = map_layer(p.occ, p.known, px_per_cell)
+    return draw_over(map_layer(p.occ, p.known, px_per_cell), p, px_per_cell)
+
+
+def draw_over(img: np.ndarray, p: Picture, px_per_cell: float) -> np.ndarray:
+    """Everything of `p` but the map, drawn over `img`, its map layer (which it may change)."""
     H = img.shape[0]
     if p.overlay is not None and p.overlay_values is not None:
         mask = (p.known == 1) if p.known is not None else (p.occ == 0)

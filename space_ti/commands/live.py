@@ -19,7 +19,10 @@ def register(sub) -> None:
     p.add_argument("--seed", type=int, default=1, help="random seed (default 1)")
     p.add_argument("--overlay", choices=["none"] + overlay_names(), default="none", help="field shown at start (o cycles)")
     p.add_argument("--width", type=positive_int, default=960, metavar="PX", help="map area width in pixels (default 960)")
-    p.add_argument("--ticks-per-frame", type=positive_int, default=4, metavar="K", help="ticks simulated per frame (default 4)")
+    p.add_argument("--ticks-per-frame", type=positive_int, default=4, metavar="K",
+                   help="ticks between frames, at most (default 4): fewer when the next frame is due")
+    p.add_argument("--lockstep", action="store_true",
+                   help="exactly K ticks between frames, however long they take, so a script replays the same run")
     add_config_args(p)
     p.add_argument("--frames", type=positive_int, help="exit after this many frames")
     p.add_argument("--script", action="append", default=[], metavar="FRAME:NAME=VALUE",
@@ -40,9 +43,10 @@ def main(args) -> int:
     script = parse_script(args.script, [s[0] for s in slider_specs(config)])
     plan = plan_from(args, config)
     app = LiveApp(plan, method_names(), args.method, args.robots, args.seed, config, width=args.width,
-                  ticks_per_frame=args.ticks_per_frame, overlay=check_overlay(args.overlay), threads=args.threads)
+                  ticks_per_frame=args.ticks_per_frame, lockstep=args.lockstep, overlay=check_overlay(args.overlay),
+                  threads=args.threads)
     info = app.run(frames=args.frames, script=script, screenshot=args.screenshot)
     params = " ".join(f"{k}={v:.6g}" for k, v in info["params"].items())
-    print(f"live: {info['frames']} frames ({info['fps']:.1f} per second), tick {info['tick']}, method {info['method']}, overlay {info['overlay']}, "
+    print(f"live: {info['frames']} frames ({info['fps']:.1f} per second, {info['ticks_per_second']:.0f} ticks per second), tick {info['tick']}, method {info['method']}, overlay {info['overlay']}, "
           f"coverage {info['coverage']:.3f}, contact rate {info['contact_rate']:.3f}, {params}")
     return 0
