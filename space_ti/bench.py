@@ -1,5 +1,5 @@
-"""The benchmark: throughput, per-stage times, the NumPy ratio, batching, start-up, memory, and the paper
-sweep projected from a sample of it.
+"""The benchmark: throughput, per-stage times, the NumPy ratio, batching, start-up, memory, the paper
+sweep projected from a sample of it, and the live window's frame rate (`bench_live`).
 
 Every measurement runs in its own subprocess (`python -m space_ti.bench SPEC`), because Taichi's thread
 count is fixed per process and a process's peak memory (ru_maxrss) only grows. The setting is fixed here,
@@ -246,6 +246,12 @@ def suite(quick: bool, log=print) -> dict:
     log("sweep: a sample of the paper sweep run by `run_sweep` with 2 workers, and the full sweep projected")
     res["sweep"] = sweep_projection(quick)
     log("  " + _fmt_sweep(res["sweep"]))
+    from space_ti import bench_live
+
+    log("live window: frames per second of LiveApp with a fixed script under Xvfb (KTH)")
+    res["live"] = bench_live.live_fps(quick, maps[0])
+    for r in res["live"]:
+        log("  " + bench_live.fmt(r))
     res["targets"] = targets(res)
     log("targets")
     for t in res["targets"]:
@@ -398,7 +404,9 @@ def targets(res: dict) -> list[dict]:
     warm = res.get("startup", {}).get("warm", {}).get("startup_s")
     out.append(dict(name="first tick within 3 s of process start, warm cache",
                     value=f"{warm:.2f} s" if warm else "n/a", met=(warm <= 3) if warm else None))
-    return out
+    from space_ti.bench_live import targets as live_targets
+
+    return out + live_targets(res.get("live", []))
 
 
 if __name__ == "__main__":
