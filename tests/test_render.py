@@ -74,25 +74,62 @@ def test_paths_are_ink_that_adds_up_where_they_overlap():
     add_paths(d, line, cell, ppc)
     assert d.sum() == pytest.approx(80, rel=0.02), "path length in pixels"
     assert np.count_nonzero(d.sum(axis=1) > 1) <= 2, "a thin line"
-    twice = d.copy()
-    add_paths(twice, line, cell, ppc)
-    base = np.full((h, w, 3), 255, np.uint8)
-    once_img, twice_img = F.ink(base, d), F.ink(base, twice)
-    r, c = 50, 50
-    assert twice_img[r, c].sum() < once_img[r, c].sum() < base[r, c].sum(), "overlaps darken"
+    assert np.count_nonzero(d.sum(axis=0) > 0.5) == pytest.approx(80, abs=2), "from 1 m to 9 m, nowhere else"
     still = np.zeros((h, w), np.float32)
     add_paths(still, np.full((50, 1, 2), 5.0), cell, ppc)
     assert still.sum() == 0, "standing still leaves no ink"
+
+
+def test_ink_darkens_monotonically_with_path_length_towards_the_ink_colour():
+    h, w, cell, ppc = 40, 120, 0.1, 1.0
+    base = np.full((h, w, 3), 255, np.uint8)
+    shades = []
+    for passes in range(7):  # the same 10 m line driven back and forth `passes` times
+        d = np.zeros((h, w), np.float32)
+        for k in range(passes):
+            xs = np.linspace(1, 11, 300) if k % 2 == 0 else np.linspace(11, 1, 300)
+            add_paths(d, np.stack([xs, np.full(300, 2.05)], axis=1)[:, None, :], cell, ppc)
+        assert d.sum() == pytest.approx(100 * passes, rel=0.02)
+        shades.append(F.ink(base, d, per_pass=0.4)[19, 60].astype(int))  # y = 2.05 m is pixel row 19's centre
+    assert all((a >= b).all() and (a > b).any() for a, b in zip(shades, shades[1:])), shades
+    # 1 - 0.6^n of the way from white to the ink colour, for a line through the middle of a pixel row.
+    want = 255 - (1 - 0.6 ** 6) * (255 - np.asarray(F.INK))
+    assert np.abs(shades[-1] - want).max() <= 6
 
 
 def test_overlay_colours_the_explored_space_and_draws_a_legend():
     occ, known = small_world()
     values = np.zeros(occ.shape, np.float32)
     values[2:8, 2:8] = 5.0
+    values[5, 27] = 5.0  # unexplored: no colour there
     img = compose(Picture(occ, 0.1, known=known, overlay="phi_e", overlay_values=values, scale_bar=False), 20)
-    patch = img[(20 - 5) * 20 - 10, 5 * 20 + 10]
-    assert not close(patch, F.FREE, 20), "a high value is coloured"
-    assert close(img[(20 - 9) * 20 - 10, 12 * 20 + 10], F.FREE), "zero pheromone leaves white"
+
+    def at(ix, iy):
+        return img[(20 - iy) * 20 - 10, ix * 20 + 10].astype(int)
+
+    def colormap(name, t):
+        rgb = cv2.applyColorMap(np.array([[int(t * 255)]], np.uint8), F.OVERLAYS[name].colormap)
+        return cv2.cvtColor(rgb, cv2.COLOR_BGR2RGB)[0, 0].astype(int)
+
+    # The top value (the 99th percentile of the explored cells) is the colour map's end at 85 % opacity.
+    want = 0.15 * np.asarray(F.FREE) + 0.85 * colormap("phi_e", 1.0)
+    assert np.abs(at(5, 5) - want).max() <= 1
+    assert np.array_equal(at(12, 9), F.FREE), "zero pheromone leaves white"
+    assert np.array_equal(at(27, 5), F.UNKNOWN), "unexplored cells are not coloured"
+    # Distances are opaque at 70 %, scaled to their maximum, and 0 is the colour map's start.
+    dist = np.full(occ.shape, np.nan, np.float32)
+    dist[known == 1] = 2.0
+    dist[5, 5] = 4.0
+    img = compose(Picture(occ, 0.1, known=known, overlay="D_f", overlay_values=dist, scale_bar=False), 20)
+    assert np.abs(at(5, 5) - (0.3 * np.asarray(F.FREE) + 0.7 * colormap("D_f", 1.0))).max() <= 1
+    assert np.abs(at(3, 3) - (0.3 * np.asarray(F.FREE) + 0.7 * colormap("D_f", 0.5))).max() <= 1
+    # The legend: a vertical bar from the colour map's end at the top to its start, top right.
+    right = img[:, img.shape[1] * 3 // 4:].astype(int)
+    top = np.all(np.abs(right - colormap("D_f", 0.98)) <= 4, axis=-1)
+    low = np.all(np.abs(right - colormap("D_f", 0.02)) <= 4, axis=-1)
+    assert top.any() and low.any(), "both ends of the colour map are in the legend"
+    assert np.nonzero(top)[0].max() < np.nonzero(low)[0].min(), "the high end above the low end"
+    assert np.nonzero(low)[0].max() < img.shape[0] // 2, "in the top half"
     with pytest.raises(SpaceError, match="unknown overlay"):
         F.check_overlay("heat")
 
@@ -176,12 +213,28 @@ def test_grid_figure_has_rows_by_columns_equal_panels(plan, runs, tmp_path, suff
     boxes = [b for row in lay.boxes for b in row]
     assert len(boxes) == 6 and len({b[2:] for b in boxes}) == 1
     assert boxes[0][2:] == (panels[0][0].shape[1], panels[0][0].shape[0])
-    head = out.read_bytes()[:200]
+    data = out.read_bytes()
+    size_pt = (7.0 * 72, lay.height_px / lay.dpi * 72)
     if suffix == ".pdf":
-        assert head.startswith(b"%PDF")
+        import re
+
+        assert data.startswith(b"%PDF")
+        box = [float(v) for v in re.search(rb"/MediaBox \[ *([\d. ]+)\]", data).group(1).split()]
+        assert box[2:] == pytest.approx(size_pt, abs=0.5), "7 in wide, as tall as the layout"
+        assert data.count(b"/Subtype /Image") == 6, "one raster image per panel"
         return
     if suffix == ".svg":
-        assert b"<svg" in out.read_bytes()[:2000] and b"SPACE" in out.read_bytes()
+        import base64
+        import xml.etree.ElementTree as ET
+
+        root = ET.fromstring(data)
+        assert root.tag.endswith("svg")
+        assert [float(root.get(k).removesuffix("pt")) for k in ("width", "height")] == pytest.approx(size_pt, abs=0.5)
+        images = [e for e in root.iter() if e.tag.endswith("image")]
+        assert len(images) == 6, "one raster image per panel"
+        href = next(v for k, v in images[0].attrib.items() if k.endswith("href"))
+        png = cv2.imdecode(np.frombuffer(base64.b64decode(href.split(",", 1)[1]), np.uint8), cv2.IMREAD_COLOR)
+        assert np.array_equal(cv2.cvtColor(png, cv2.COLOR_BGR2RGB), panels[0][0]), "embedded at native resolution"
         return
     img = cv2.cvtColor(cv2.imread(str(out)), cv2.COLOR_BGR2RGB)
     assert img.shape[:2] == (lay.height_px, lay.width_px)
@@ -189,7 +242,7 @@ def test_grid_figure_has_rows_by_columns_equal_panels(plan, runs, tmp_path, suff
         for c, (x, y, w, h) in enumerate(row):
             crop = img[y:y + h, x:x + w].astype(int)
             # The panel sits there at native resolution (its 1-px frame line aside).
-            assert np.abs(crop[2:-2, 2:-2] - panels[r][c][2:-2, 2:-2]).mean() < 2.0
+            assert np.abs(crop[2:-2, 2:-2] - panels[r][c][2:-2, 2:-2]).max() <= 1
     # The later instant has more ink (bluish paths), the panels differ between methods.
     def inked(p):
         p = p.astype(int)
@@ -202,7 +255,7 @@ def test_grid_figure_has_rows_by_columns_equal_panels(plan, runs, tmp_path, suff
 def test_video_decodes_with_the_expected_frames(plan, tmp_path):
     import imageio.v2 as imageio
 
-    from space_ti.render.video import frame_ticks, write_run_video
+    from space_ti.render.video import SEPARATOR, frame_ticks, write_run_video
 
     assert frame_ticks(45, 10) == [0, 10, 20, 30, 40, 45]
     out = tmp_path / "run.mp4"
@@ -213,9 +266,12 @@ def test_video_decodes_with_the_expected_frames(plan, tmp_path):
     frames = [f for f in reader]
     reader.close()
     assert len(frames) == 6
-    h, w = info["size"]
-    assert frames[0].shape == (h, w, 3) and h % 2 == 0 and w % 2 == 0
-    assert w >= 2 * 301, "two panels side by side"
+    panel_h = round(plan.occ.shape[0] * 301 / plan.occ.shape[1])
+    width = 2 * 301 + SEPARATOR  # two panels and the gap
+    want = (panel_h + panel_h % 2, width + width % 2)  # padded to even sides for H.264
+    assert info["size"] == want and all(f.shape == want + (3,) for f in frames)
+    gap = frames[0][:, 301:301 + SEPARATOR].astype(int)
+    assert np.abs(gap - 255).max() <= 16, "a white gap between the panels"
     assert np.abs(frames[-1].astype(int) - frames[0]).mean() > 0.5, "the run moves"
     gif = tmp_path / "run.gif"
     info = write_run_video(plan, ["space"], ROBOTS, 1, CONFIG, gif, fps=10, every=20, ticks=45,
@@ -246,13 +302,14 @@ def test_bad_input_is_one_line_and_leaves_no_file(tmp_path, capsys):
                        "--ticks", "10", "-o", str(tmp_path / "f.png"))
     assert code == 2 and "unknown method 'nosuch'" in err and err.count("\n") == 1
     code, _, err = cli(capsys, "figure", "trajectories", "--ticks", "30,10", "-o", str(tmp_path / "f.png"))
-    assert code == 2 and "increasing" in err
+    assert (code, err) == (2, "space-ti: error: ticks 30,10: need increasing positive tick numbers\n")
     code, _, err = cli(capsys, "figure", "fig3", "--maps-dir", str(tmp_path / "none"), "-o", str(tmp_path / "f.png"))
-    assert code == 2 and "not found" in err
+    assert (code, err) == (2, f"space-ti: error: map data folder {tmp_path / 'none'} not found "
+                              "(give --maps-dir or set SPACE_TI_MAPS)\n")
     code, _, err = cli(capsys, "live", "--script", "x:w_e=1", "--frames", "1")
-    assert code == 2 and "FRAME:NAME=VALUE" in err
+    assert (code, err) == (2, "space-ti: error: --script 'x:w_e=1': expected FRAME:NAME=VALUE or FRAME:press=KEY\n")
     code, _, err = cli(capsys, "live", "--script", "3:w_t=1", "--frames", "1")
-    assert code == 2 and "not a slider" in err
+    assert code == 2 and err.startswith("space-ti: error: --script '3:w_t=1': 'w_t' is not a slider (one of w_f, ")
     assert list(tmp_path.iterdir()) == []
 
 
@@ -273,6 +330,16 @@ def test_preset_runs_what_exists_and_checks_what_is_named(plan, tmp_path, capsys
     out = tmp_path / "fig4.png"
     code, stdout, err = cli(capsys, "figure", "fig4", "--maps-dir", str(tmp_path / "maps"), "--methods",
                             "frontier,space", "--robots", str(ROBOTS), "--set", "max_time=40", "--ticks", "10,20",
-                            "--panel-width", "160", "-o", str(out))
+                            "--panel-width", "160", "--workers", "1", "-o", str(out))
     assert code == 0, err
-    assert "2 x 2 panels" in stdout and cv2.imread(str(out)) is not None
+    from space_ti.render.trajectories import grid_layout
+    from space_ti.scenes import make_plan
+
+    occ = make_plan(target).occ
+    lay = grid_layout(2, 2, 160, round(occ.shape[0] * 160 / occ.shape[1]), 3.5)
+    img = cv2.cvtColor(cv2.imread(str(out)), cv2.COLOR_BGR2RGB)
+    assert img.shape == (lay.height_px, lay.width_px, 3), "2 x 2 panels of 160 px across, the preset's 3.5 in"
+    walls = F.wall_cells(occ)[::-1].astype(np.uint8)
+    for x, y, w, h in [b for row in lay.boxes for b in row]:
+        want = cv2.resize(walls, (w, h), interpolation=cv2.INTER_NEAREST) == 1
+        assert close(img[y:y + h, x:x + w][want], F.WALL, 60).mean() > 0.7, "each panel shows the map's walls"
