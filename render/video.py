@@ -88,19 +88,75 @@ class VideoWriter:
             return self._atomic.__exit__(*exc)
 
 
+class Film:
+    """One method's run as a panel of the video: step, then draw."""
+
+    def __init__(self, plan, method: str, robots: int, seed: int, config, *, stop_at_target: bool, px_per_cell: float,
+                 overlay: str | None, title: str | None, threads: int | None = None):
+        from space_ti.scenes import Scene
+        from space_ti.simulation import Simulation
+
+        self.sim = Simulation(Scene(plan, method, robots), config, seed, threads=threads,
+                              stop_at_target=stop_at_target)
+        self.ppc, self.overlay, self.title = px_per_cell, overlay, title
+
+    def frame(self, ticks: int) -> tuple[np.ndarray, bool]:
+        """The panel after `ticks` more ticks, and whether the run is done."""
+        self.sim.step(ticks)
+        img = render(self.sim, 0, self.ppc, overlay=self.overlay, title=self.title,
+                     lines=(f"coverage {self.sim.coverage():.1%}",))
+        return img, self.sim.finished()
+
+    def close(self) -> None:
+        self.sim.close()
+
+
+_films: dict[int, Film] = {}  # in a worker process: the panels it films, by their column
+
+
+def _open_film(column: int, *args, **kwargs) -> None:
+    _films[column] = Film(*args, threads=1, **kwargs)
+
+
+def _film_frame(column: int, ticks: int) -> tuple[np.ndarray, bool]:
+    return _films[column].frame(ticks)
+
+
+def _close_film(column: int) -> None:
+    _films.pop(column).close()
+
+
+class _Remote:
+    """A Film in a worker process (one Taichi thread), driven through its lane."""
+
+    def __init__(self, lane, column: int, *args, **kwargs):
+        self.lane, self.column = lane, column
+        lane.submit(_open_film, column, *args, **kwargs).result()
+
+    def frame_later(self, ticks: int):
+        return self.lane.submit(_film_frame, self.column, ticks)
+
+    def close(self) -> None:
+        self.lane.submit(_close_film, self.column).result()
+
+
 def write_run_video(plan, methods: list[str], robots: int, seed: int, config, out, fps: float = 30,
                     every: int = 10, ticks: int | None = None, overlay: str | None = None,
-                    panel_width: int = 960, threads: int | None = None, progress: bool = True) -> dict:
+                    panel_width: int = 960, threads: int | None = None, progress: bool = True,
+                    workers: int = 1) -> dict:
     """One panel per method, same seed, all stepped to the same tick before each frame.
 
     Without `ticks` each run stops at its coverage target (its panel then holds still) and the video ends
-    when all have; with `ticks` every run goes exactly that far.
+    when all have; with `ticks` every run goes exactly that far. With `workers` > 1 and several methods
+    the panels are stepped and drawn at once in spawned worker processes of one Taichi thread each; a
+    run does not depend on its thread count, so the frames are the same.
     """
+    from contextlib import ExitStack
+
     from tqdm import tqdm
 
     from space_ti.render.frame import check_overlay
     from space_ti.scenes import Scene
-    from space_ti.simulation import Simulation
 
     check_video_path(out)
     overlay = check_overlay(overlay)
@@ -108,30 +164,41 @@ def write_run_video(plan, methods: list[str], robots: int, seed: int, config, ou
         raise SpaceError(f"--every: must be positive, got {every}")
     if ticks is not None and ticks > config.max_ticks:
         config = config.replace(max_time=ticks * config.tick)
-    scenes = [Scene(plan, m, robots) for m in methods]
+    for m in methods:  # every method name is checked before any work
+        Scene(plan, m, robots)
     total = ticks if ticks is not None else config.max_ticks
-    ppc = panel_width / plan.occ.shape[1]
-    sims = []
-    try:
-        for scene in scenes:
-            sims.append(Simulation(scene, config, seed, threads=threads, stop_at_target=ticks is None))
+    panel = dict(stop_at_target=ticks is None, px_per_cell=panel_width / plan.occ.shape[1], overlay=overlay)
+    titles = [m if len(methods) > 1 else None for m in methods]
+    films = []
+    with ExitStack() as stack:
+        if workers > 1 and len(methods) > 1:
+            from space_ti.sweep.runner import worker_lanes
+
+            lanes = stack.enter_context(worker_lanes(min(workers, len(methods))))
+            for k, (m, title) in enumerate(zip(methods, titles)):
+                films.append(_Remote(lanes[k % len(lanes)], k, plan, m, robots, seed, config, title=title, **panel))
+                stack.callback(films[-1].close)
+
+            def frames(n):
+                return [f.result() for f in [remote.frame_later(n) for remote in films]]
+        else:
+            for m, title in zip(methods, titles):
+                films.append(Film(plan, m, robots, seed, config, title=title, threads=threads, **panel))
+                stack.callback(films[-1].close)
+
+            def frames(n):
+                return [local.frame(n) for local in films]
+
         bar = tqdm(total=total, unit="tick", disable=not progress, file=sys.stderr, desc="video")
         with VideoWriter(out, fps) as w:
-            t = 0
+            t, n = 0, 0
             while True:
-                titles = [s.scene.method if len(sims) > 1 else None for s in sims]
-                lines = [(f"coverage {s.coverage():.1%}",) for s in sims]
-                w.add(side_by_side([render(s, 0, ppc, overlay=overlay, title=ti, lines=ln)
-                                    for s, ti, ln in zip(sims, titles, lines)]))
-                if t >= total or all(s.finished() for s in sims):
+                shown = frames(n)
+                w.add(side_by_side([img for img, _ in shown]))
+                if t >= total or all(done for _, done in shown):
                     break
                 n = min(every, total - t)
-                for s in sims:
-                    s.step(n)
                 t += n
                 bar.update(n)
             bar.close()
         return {"frames": w.frames, "size": w.size, "ticks": t}
-    finally:
-        for s in sims:
-            s.close()

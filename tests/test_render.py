@@ -281,6 +281,24 @@ def test_video_decodes_with_the_expected_frames(plan, tmp_path):
     reader.close()
 
 
+def test_side_by_side_video_from_worker_processes_has_the_same_frames(plan, tmp_path):
+    import imageio.v2 as imageio
+
+    from space_ti.render.video import write_run_video
+
+    videos = []
+    for workers in (1, 2):
+        out = tmp_path / f"w{workers}.gif"
+        info = write_run_video(plan, ["frontier", "space"], ROBOTS, 1, CONFIG, out, fps=10, every=15, ticks=45,
+                               overlay="rho", panel_width=200, progress=False, workers=workers)
+        reader = imageio.get_reader(out)
+        videos.append((info, [f for f in reader]))
+        reader.close()
+    (a, fa), (b, fb) = videos
+    assert a == b and len(fa) == len(fb) == 4
+    assert all(np.array_equal(x, y) for x, y in zip(fa, fb))
+
+
 # --------------------------------------------------------------------------------------------- CLI
 def cli(capsys, *argv):
     """The CLI in this process, so its simulations reuse the kernels compiled above."""

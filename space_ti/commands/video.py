@@ -23,6 +23,8 @@ def register(sub) -> None:
     p.add_argument("--fps", type=float, default=30.0, help="frames per second (default 30)")
     p.add_argument("--overlay", choices=["none"] + overlay_names(), default="none", help="colour-map a field over the map")
     p.add_argument("--width", type=positive_int, default=960, metavar="PX", help="width of each panel in pixels (default 960)")
+    p.add_argument("--workers", type=positive_int, default=None, metavar="K",
+                   help="with --methods: panels simulated at once, each in its own process (default: one per core)")
     add_config_args(p)
     p.add_argument("-o", "--out", required=True, metavar="run.mp4", help=".mp4 (H.264) or .gif")
     p.set_defaults(func=main)
@@ -37,6 +39,7 @@ def parse_methods(text: str) -> list[str]:
 
 def main(args) -> int:
     from space_ti.render.video import check_video_path, write_run_video
+    from space_ti.sweep.runner import default_workers
 
     check_video_path(args.out)
     config = config_from(args)
@@ -45,7 +48,7 @@ def main(args) -> int:
     t0 = time.perf_counter()
     info = write_run_video(plan, methods, args.robots, args.seed, config, args.out, fps=args.fps,
                            every=args.every, ticks=args.ticks, overlay=args.overlay, panel_width=args.width,
-                           threads=args.threads)
+                           threads=args.threads, workers=args.workers or default_workers())
     h, w = info["size"]
     print(f"wrote {args.out}: {info['frames']} frames of {w} x {h} px, {info['ticks']} ticks, "
           f"{time.perf_counter() - t0:.1f} s")
