@@ -46,6 +46,8 @@ def _common(q, preset: bool) -> None:
                    help="pixels per panel across (default 640)")
     q.add_argument("--width-in", type=float, default=None if preset else 7.0, metavar="IN",
                    help="printed figure width in inches; fonts are sized for it (default 7)")
+    q.add_argument("--workers", type=positive_int, default=None, metavar="K",
+                   help="rows simulated at once, each in its own process (default: one per core)")
     add_config_args(q)
     q.add_argument("-o", "--out", required=True, metavar="fig.png", help=".png, .pdf or .svg")
     q.set_defaults(func=main, preset=None)
@@ -94,6 +96,7 @@ def main(args) -> int:
     from space_ti.render.trajectories import (DISPLAY, FIGURE_SUFFIXES, check_ticks, panel_images, run_methods,
                                               save_grid)
     from space_ti.scenes import make_plan
+    from space_ti.sweep.runner import default_workers
 
     check_output(args.out, FIGURE_SUFFIXES, "figures")
     if args.preset is None:
@@ -134,7 +137,8 @@ def main(args) -> int:
     if not width_in > 0:
         raise SpaceError(f"--width-in: must be positive, got {width_in}")
     t0 = time.perf_counter()
-    runs = run_methods(plan, methods, robots, ticks, seed, config, args.threads)
+    runs = run_methods(plan, methods, robots, ticks, seed, config, args.threads,
+                       workers=args.workers or default_workers())
     t1 = time.perf_counter()
     ppc = panel_width / plan.occ.shape[1]
     grid = panel_images(runs, plan, ppc, config.robot_radius)
