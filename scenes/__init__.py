@@ -28,12 +28,14 @@ class Scene:
 
 
 def make_plan(map_path: str | Path | None = None, procedural: int | None = None, *, map_scale: float = 1.0,
-              cell: float = 0.1, door_width: float = 0.9,
-              robot_radius: float = SimConfig.robot_radius) -> FloorPlan:
-    """A map file if given, else the embedded procedural building (seed 1 unless said)."""
+              config: SimConfig | None = None) -> FloorPlan:
+    """A map file if given, else the embedded procedural building (seed 1 unless said), processed for
+    `config`'s cell size, door width and robot radius (the defaults without one)."""
+    config = config or SimConfig()
     if map_path is not None and procedural is not None:
         raise SpaceError("give either a map file or a procedural seed, not both")
     if map_path is not None:
-        return load_map(map_path, cell=cell, scale=map_scale, door_width=door_width, robot_radius=robot_radius)
-    return procedural_map(seed=1 if procedural is None else procedural, cell=cell, door_width=door_width,
-                          robot_radius=robot_radius)
+        return load_map(map_path, cell=config.cell_size, scale=map_scale, door_width=config.door_width,
+                        robot_radius=config.robot_radius)
+    return procedural_map(seed=1 if procedural is None else procedural, cell=config.cell_size,
+                          door_width=config.door_width, robot_radius=config.robot_radius)

@@ -35,7 +35,7 @@ def measure(spec: dict) -> dict:
 
     rel, scale = MAPS[spec["map"]]
     config = SimConfig(**SETTING)
-    plan = make_plan(MAPS_DIR / rel, map_scale=scale, cell=config.cell_size, door_width=config.door_width)
+    plan = make_plan(MAPS_DIR / rel, map_scale=scale, config=config)
     actions = parse_script(script(spec["frames"]), [s[0] for s in slider_specs(config)])
     app = LiveApp(plan, method_names(), "space", spec["robots"], 1, config)
     info = app.run(frames=spec["frames"], script=actions)

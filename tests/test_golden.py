@@ -68,9 +68,9 @@ def measure(case: Case) -> dict[str, str]:
 
     config = SimConfig() if case.max_time is None else SimConfig(max_time=case.max_time)
     if case.real:
-        plan = make_plan(MAPS / case.map, map_scale=case.scale, cell=config.cell_size, door_width=config.door_width)
+        plan = make_plan(MAPS / case.map, map_scale=case.scale, config=config)
     else:
-        plan = make_plan(None, int(case.map.split(":")[1]), cell=config.cell_size, door_width=config.door_width)
+        plan = make_plan(None, int(case.map.split(":")[1]), config=config)
     sim = Simulation(Scene(plan, case.method, case.robots), config, seed=case.seed)
     try:
         sim.run()

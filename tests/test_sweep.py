@@ -340,12 +340,15 @@ def test_dask_executor_matches_local(smoke_db, tmp_path):
 
 
 def test_a_worker_refuses_a_task_whose_scene_changed_since_planning(tmp_path):
-    from space_ti.sweep.worker import run_task
-
     preset = load_preset(str(tiny(tmp_path, "w", methods=("space",), robots=(8,), seeds=1, batch=1)))
     (task,) = expand(preset, MAPS)
     stale = dict(task.to_dict(), scene_hash="0" * 64)
-    (result,) = run_task(stale)["results"]
-    assert result["status"] == "failed" and "differs from the one the sweep was planned with" in result["error"]
-    (result,) = run_task(task.to_dict())["results"]
-    assert result["status"] == "ok"
+    # A worker process of its own: run_task initialises Taichi with one thread, which this process may not have.
+    code = ("import json, sys; from space_ti.sweep.worker import run_task; "
+            "print(json.dumps([run_task(t)['results'][0] for t in json.load(sys.stdin)]))")
+    res = subprocess.run([sys.executable, "-c", code], input=json.dumps([stale, task.to_dict()]), capture_output=True,
+                         text=True, timeout=900)
+    assert res.returncode == 0, res.stderr
+    refused, ran = json.loads(res.stdout.strip().splitlines()[-1])
+    assert refused["status"] == "failed" and "differs from the one the sweep was planned with" in refused["error"]
+    assert ran["status"] == "ok"

@@ -41,5 +41,4 @@ def plan_from(args, config: SimConfig):
 
     if args.map_scale <= 0 or args.map_scale != args.map_scale:
         raise SpaceError(f"--map-scale: must be positive, got {args.map_scale}")
-    return make_plan(args.map, args.procedural, map_scale=args.map_scale, cell=config.cell_size,
-                     door_width=config.door_width)
+    return make_plan(args.map, args.procedural, map_scale=args.map_scale, config=config)

@@ -131,8 +131,7 @@ def main(args) -> int:
         path = data / fig["map"]
         if not path.is_file():
             raise SpaceError(f"{path}: map of preset {args.preset.stem} not found")
-        plan = make_plan(path, map_scale=float(fig.get("map_scale", 1.0)), cell=config.cell_size,
-                         door_width=config.door_width)
+        plan = make_plan(path, map_scale=float(fig.get("map_scale", 1.0)), config=config)
     check_ticks(ticks)
     if not width_in > 0:
         raise SpaceError(f"--width-in: must be positive, got {width_in}")

@@ -28,8 +28,7 @@ def main(args) -> int:
         check_image_output(args.out)
     config = SimConfig(cell_size=args.cell)
     path = args.file or args.map
-    plan = make_plan(path, args.procedural if path is None else None, map_scale=args.map_scale,
-                     cell=config.cell_size, door_width=config.door_width)
+    plan = make_plan(path, args.procedural if path is None else None, map_scale=args.map_scale, config=config)
     if args.maps_command == "info":
         for key, value in describe(plan, config.robot_radius).items():
             print(f"{key}: {value}")

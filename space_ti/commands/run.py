@@ -181,8 +181,7 @@ def replay(args) -> int:
     config = SimConfig.from_dict(first["config"], args.replay)
     if where.get("procedural") is None and not Path(where["path"]).is_file():
         raise SpaceError(f"--replay {args.replay}: its map {where['path']} is not there")
-    plan = make_plan(where.get("path"), where.get("procedural"), map_scale=where["scale"], cell=config.cell_size,
-                     door_width=config.door_width)
+    plan = make_plan(where.get("path"), where.get("procedural"), map_scale=where["scale"], config=config)
     if plan.content_hash != where["content_hash"]:
         print(f"replay {args.replay}: differs: the map file {where['path']} changed since the run")
         return 1

@@ -290,7 +290,7 @@ def expand(preset: Preset, maps_dir: Path, where: dict[str, set[str]] | None = N
         if not _selected(where, "map", spec, Path(spec).stem):
             continue
         path, proc = resolve_map(spec, maps_dir)
-        plan = make_plan(path, proc, map_scale=preset.map_scale, cell=cfg.cell_size, door_width=cfg.door_width)
+        plan = make_plan(path, proc, map_scale=preset.map_scale, config=cfg)
         for n in robots:
             scene = planned_scene_hash(plan, cfg, n, layouts)
             for method in methods:

@@ -69,8 +69,7 @@ def run_task(task: dict) -> dict:
 
         config = SimConfig.from_dict(task["config"], "task")
         proc = int(task["map_spec"].split(":", 1)[1]) if task["map_path"] is None else None
-        plan = make_plan(task["map_path"], proc, map_scale=task["map_scale"], cell=config.cell_size,
-                         door_width=config.door_width)
+        plan = make_plan(task["map_path"], proc, map_scale=task["map_scale"], config=config)
         if plan.content_hash != task["map_hash"]:
             raise RuntimeError(f"map {task['map_spec']} changed since the sweep started")
         seeds = [seed for _, seed in task["runs"]]
