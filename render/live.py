@@ -21,8 +21,8 @@ import numpy as np
 
 from space_ti.errors import SpaceError
 from space_ti.io import check_writable
-from space_ti.render.frame import (FREE, TEXT, block_fit, block_scale, draw_over, map_cells, overlay_names, put_text,
-                                   scale_blocks, scale_cells, wall_cells)
+from space_ti.render.frame import (FREE, TEXT, block_fit, block_scale, draw_over, map_cells, overlay_names, picture_of,
+                                   put_text, scale_blocks, scale_cells, wall_cells)
 
 PANEL = 200  # the sliders and help, in a column this wide at the window's right edge
 WIDGET_H, LABEL_H = 40, 20
@@ -87,12 +87,16 @@ class MapLayer:
     the `known` it was last given."""
 
     def __init__(self, plan, px_per_cell: float):
-        self.key = (plan.content_hash, plan.occ.shape, px_per_cell)
+        self.key = self.key_of(plan, px_per_cell)
         self.occ, self.ppc = plan.occ, px_per_cell
         self.block = block_scale(px_per_cell)
         self.known = np.zeros(plan.occ.shape, bool)
         self._cells = map_cells(plan.occ, self.known, wall_cells(plan.occ))  # rows top down, as the image
         self.image = scale_cells(self._cells, px_per_cell)
+
+    @staticmethod
+    def key_of(plan, px_per_cell: float) -> tuple:
+        return plan.content_hash, plan.occ.shape, px_per_cell
 
     def update(self, known: np.ndarray) -> bool:
         """Paint in the newly known cells; False, and nothing done, when `known` lacks some the layer
@@ -209,27 +213,24 @@ class LiveApp:
     # ---------------------------------------------------------------------------------------------- window
     def map_image(self, known: np.ndarray) -> np.ndarray:
         """The kept map layer brought up to `known`, or a new one when the map, scale or run changed."""
-        if self.layer is None or self.layer.key != (self.plan.content_hash, self.plan.occ.shape, self.ppc) \
-                or not self.layer.update(known):
+        if self.layer is None or self.layer.key != MapLayer.key_of(self.plan, self.ppc) or not self.layer.update(known):
             self.layer = MapLayer(self.plan, self.ppc)
             self.layer.update(known)
         return self.layer.image
 
     def window_image(self) -> np.ndarray:
-        from space_ti.render.frame import picture_of
-
         rate = self.contact_rate()
+        rate = "-" if rate != rate else f"{rate:.3f}"  # no rate in the start-up window
         coverage = self.sim.coverage(0)
         lines = (f"{self.method}" + ("  (paused)" if self.paused else ""),
-                 f"coverage {coverage:.1%}   contact rate {'-' if rate != rate else f'{rate:.3f}'}")
+                 f"coverage {coverage:.1%}   contact rate {rate}")
         p = picture_of(self.sim, 0, self.overlay, lines=lines)
         img = draw_over(self.map_image(p.known).copy(), p, self.ppc)
         h = max(img.shape[0], self.panel_height())
         out = np.empty((h, img.shape[1] + PANEL, 3), np.uint8)
         out[:] = BACKGROUND
         out[: img.shape[0], : img.shape[1]] = img
-        self._draw_panel(out, img.shape[1], {"tick": str(p.tick), "coverage": f"{coverage:.3f}",
-                                             "contact rate": "-" if rate != rate else f"{rate:.3f}"})
+        self._draw_panel(out, img.shape[1], {"tick": str(p.tick), "coverage": f"{coverage:.3f}", "contact rate": rate})
         return out
 
     def _draw_panel(self, out: np.ndarray, x0: int, labels: dict) -> None:
@@ -316,7 +317,7 @@ class LiveApp:
                         continue
                     if e.type != ti.GUI.PRESS:
                         continue
-                    key = "q" if e.key in (ti.GUI.ESCAPE, ti.GUI.EXIT) else e.key
+                    key = "q" if e.key == ti.GUI.ESCAPE else e.key
                     if key in KEYS:
                         if KEYS[key] == "quit":
                             gui.running = False
