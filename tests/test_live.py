@@ -178,3 +178,26 @@ def test_map_layer_painted_in_as_cells_become_known_is_the_whole_map_redrawn(ppc
         assert layer.update(known)
         assert np.array_equal(layer.image, map_layer(plan.occ, known, ppc))
     assert not layer.update(np.zeros_like(known)), "a map that lost cells needs a new layer"
+
+
+def test_bench_measures_the_window_through_its_script(display, monkeypatch):
+    from space_ti import bench, bench_live
+
+    rel, _ = bench.MAPS["kth-50010539"]
+    if not (bench.MAPS_DIR / rel).is_file():
+        pytest.skip(f"the bench's map {rel} is not in {bench.MAPS_DIR}")
+    monkeypatch.setenv("DISPLAY", display)
+    r = bench_live.measure(dict(map="kth-50010539", robots=ROBOTS, frames=10))
+    assert r["frames"] == 10 and r["fps"] > 0
+    assert 10 <= r["tick"] <= 40 and r["ticks_per_second"] > 0, "one to four ticks a frame"
+    met = bench_live.targets([{"robots": 256, **r, "fps": 30.0}, {"robots": 4096, **r, "fps": 19.9}])
+    assert [t["met"] for t in met] == [True, False]
+
+
+def test_bench_without_xvfb_says_so_for_each_size(monkeypatch):
+    from space_ti import bench_live
+
+    monkeypatch.setattr(bench_live.shutil, "which", lambda name: None)
+    out = bench_live.live_fps(True, "kth-50010539")
+    assert out == [{"robots": n, "error": "Xvfb is not installed (apt-get install xvfb)"} for n in bench_live.SIZES]
+    assert [t["met"] for t in bench_live.targets(out)] == [None, None]
