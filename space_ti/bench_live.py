@@ -42,7 +42,7 @@ def measure(spec: dict) -> dict:
     return {k: info[k] for k in ("frames", "fps", "ticks_per_second", "tick")}
 
 
-def _xvfb():
+def start_xvfb():
     """A virtual X server on a free display, and its display name."""
     proc = subprocess.Popen(["Xvfb", "-displayfd", "1", "-screen", "0", "1600x1200x24", "-nolisten", "tcp"],
                             stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True)
@@ -60,7 +60,7 @@ def live_fps(quick: bool, map_name: str) -> list[dict]:
     frames = 90 if quick else 300
     if shutil.which("Xvfb") is None:
         return [{"robots": n, "error": "Xvfb is not installed (apt-get install xvfb)"} for n in SIZES]
-    server, display = _xvfb()
+    server, display = start_xvfb()
     if server is None:
         return [{"robots": n, "error": "Xvfb did not start"} for n in SIZES]
     out = []

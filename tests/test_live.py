@@ -1,7 +1,6 @@
 """The live window under a virtual X server: scripted slider and keys, then a screenshot of map and robots."""
 
 import shutil
-import subprocess
 
 import cv2
 import numpy as np
@@ -14,18 +13,18 @@ ROBOTS = 32  # with max_time=40 the shape other tests compile, so the kernels ar
 
 @pytest.fixture(scope="module")
 def display():
+    from space_ti.bench_live import start_xvfb
+
     if shutil.which("Xvfb") is None:
         pytest.skip("Xvfb is not installed (apt-get install xvfb): the live window needs an X server")
-    proc = subprocess.Popen(["Xvfb", "-displayfd", "1", "-screen", "0", "1600x1200x24", "-nolisten", "tcp"],
-                            stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True)
+    server, name = start_xvfb()
+    if server is None:
+        pytest.skip("Xvfb did not start")
     try:
-        number = proc.stdout.readline().strip()
-        if not number:
-            pytest.skip("Xvfb did not start")
-        yield f":{number}"
+        yield name
     finally:
-        proc.terminate()
-        proc.wait(timeout=10)
+        server.terminate()
+        server.wait(timeout=10)
 
 
 def test_live_window_runs_a_script_and_shows_map_and_robots(display, tmp_path, monkeypatch, capsys):
