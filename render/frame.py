@@ -160,10 +160,15 @@ def draw_robots(img: np.ndarray, xy_px: np.ndarray, theta: np.ndarray | None, ra
     steps), blended in with the robots whose sprites cannot overlap it, all at once: a live frame of
     thousands of robots cannot afford two OpenCV calls from Python per robot. Robots are split by a
     checkerboard of sprite-sized tiles and their rank within a tile; groups are blended one after the other.
+    Robots of a radius above SPRITE_RADIUS pixels are drawn one by one.
     """
     if not len(xy_px):
         return
     mark = theta is not None and radius_px >= 3
+    if radius_px > SPRITE_RADIUS:
+        for k, (x, y) in enumerate(xy_px):
+            draw_robot(img, x, y, float(theta[k]) if mark else None, radius_px, color)
+        return
     keep, premult, c = robot_sprites(float(radius_px), mark, tuple(color))
     S = keep.shape[1]
     H, W = img.shape[:2]
@@ -194,34 +199,40 @@ def draw_robots(img: np.ndarray, xy_px: np.ndarray, theta: np.ndarray | None, ra
 
 SPRITE_STEPS = 4  # sub-pixel positions per pixel, in x and in y, that robot sprites are drawn for
 HEADINGS = 64  # heading marks are drawn in this many directions
+SPRITE_RADIUS = 12  # pixels; larger robots are few on screen, and their sprites would take too much memory
 
 
-@functools.lru_cache(maxsize=8)
+def draw_robot(img: np.ndarray, x: float, y: float, heading: float | None, radius_px: float, color) -> None:
+    """One robot drawn with OpenCV at (x, y) pixels, its heading mark if `heading` is given."""
+    f = 1 << SUB
+    r = max(1, int(round(radius_px * f)))
+    x, y = int(round(x * f)), int(round(y * f))
+    cv2.circle(img, (x, y), r, color, -1, cv2.LINE_AA, SUB)
+    if heading is not None:
+        tip = (int(x + math.cos(heading) * r * 0.95), int(y - math.sin(heading) * r * 0.95))
+        cv2.line(img, (x, y), tip, HEADING, max(1, int(radius_px / 3)), cv2.LINE_AA, SUB)
+
+
+@functools.lru_cache(maxsize=4)
 def robot_sprites(radius_px: float, mark: bool, color: tuple) -> tuple[np.ndarray, np.ndarray, int]:
     """A robot drawn at each quarter-pixel offset (and heading), as (K, S, S, 3) float32 transmittance and
     premultiplied colour, and the sprite pixel c the robot's pixel falls on.
 
     Each is drawn with OpenCV's anti-aliasing over black and over white: the difference is what shows
     through, the drawing over black what is added."""
-    f = 1 << SUB
     c = int(math.ceil(radius_px)) + 1
     S = 2 * c + 1
-    r = max(1, int(round(radius_px * f)))
     turns = HEADINGS if mark else 1
     keep = np.empty((SPRITE_STEPS, SPRITE_STEPS, turns, S, S, 3), np.float32)
     premult = np.empty_like(keep)
     for fy in range(SPRITE_STEPS):
         for fx in range(SPRITE_STEPS):
-            x, y = int(round((c + fx / SPRITE_STEPS) * f)), int(round((c + fy / SPRITE_STEPS) * f))
             for h in range(turns):
                 over = []
                 for background in (0, 255):
                     canvas = np.full((S, S, 3), background, np.uint8)
-                    cv2.circle(canvas, (x, y), r, color, -1, cv2.LINE_AA, SUB)
-                    if mark:
-                        a = 2 * math.pi * h / HEADINGS
-                        tip = (int(x + math.cos(a) * r * 0.95), int(y - math.sin(a) * r * 0.95))
-                        cv2.line(canvas, (x, y), tip, HEADING, max(1, int(radius_px / 3)), cv2.LINE_AA, SUB)
+                    draw_robot(canvas, c + fx / SPRITE_STEPS, c + fy / SPRITE_STEPS,
+                               2 * math.pi * h / HEADINGS if mark else None, radius_px, color)
                     over.append(canvas.astype(np.float32))
                 keep[fy, fx, h] = (over[1] - over[0]) / 255
                 premult[fy, fx, h] = over[0]
