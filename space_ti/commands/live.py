@@ -18,7 +18,8 @@ def register(sub) -> None:
     p.add_argument("--robots", type=positive_int, default=64, help="swarm size N (default 64)")
     p.add_argument("--seed", type=int, default=1, help="random seed (default 1)")
     p.add_argument("--overlay", choices=["none"] + overlay_names(), default="none", help="field shown at start (o cycles)")
-    p.add_argument("--width", type=positive_int, default=960, metavar="PX", help="map area width in pixels (default 960)")
+    p.add_argument("--width", type=positive_int, default=960, metavar="PX",
+                   help="map area width in pixels, at most: a cell is k/m pixels for small whole k, m (default 960)")
     p.add_argument("--ticks-per-frame", type=positive_int, default=4, metavar="K",
                    help="ticks between frames, at most (default 4): fewer when the next frame is due")
     p.add_argument("--lockstep", action="store_true",
