@@ -1,7 +1,6 @@
 """The live window under a virtual X server: scripted slider and keys, then a screenshot of map and robots."""
 
 import shutil
-import subprocess
 
 import cv2
 import numpy as np
@@ -14,18 +13,18 @@ ROBOTS = 32  # with max_time=40 the shape other tests compile, so the kernels ar
 
 @pytest.fixture(scope="module")
 def display():
+    from space_ti.bench_live import start_xvfb
+
     if shutil.which("Xvfb") is None:
         pytest.skip("Xvfb is not installed (apt-get install xvfb): the live window needs an X server")
-    proc = subprocess.Popen(["Xvfb", "-displayfd", "1", "-screen", "0", "1600x1200x24", "-nolisten", "tcp"],
-                            stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True)
+    server, name = start_xvfb()
+    if server is None:
+        pytest.skip("Xvfb did not start")
     try:
-        number = proc.stdout.readline().strip()
-        if not number:
-            pytest.skip("Xvfb did not start")
-        yield f":{number}"
+        yield name
     finally:
-        proc.terminate()
-        proc.wait(timeout=10)
+        server.terminate()
+        server.wait(timeout=10)
 
 
 def test_live_window_runs_a_script_and_shows_map_and_robots(display, tmp_path, monkeypatch, capsys):
@@ -178,3 +177,26 @@ def test_map_layer_painted_in_as_cells_become_known_is_the_whole_map_redrawn(ppc
         assert layer.update(known)
         assert np.array_equal(layer.image, map_layer(plan.occ, known, ppc))
     assert not layer.update(np.zeros_like(known)), "a map that lost cells needs a new layer"
+
+
+def test_bench_measures_the_window_through_its_script(display, monkeypatch):
+    from space_ti import bench, bench_live
+
+    rel, _ = bench.MAPS["kth-50010539"]
+    if not (bench.MAPS_DIR / rel).is_file():
+        pytest.skip(f"the bench's map {rel} is not in {bench.MAPS_DIR}")
+    monkeypatch.setenv("DISPLAY", display)
+    r = bench_live.measure(dict(map="kth-50010539", robots=ROBOTS, frames=10))
+    assert r["frames"] == 10 and r["fps"] > 0
+    assert 10 <= r["tick"] <= 40 and r["ticks_per_second"] > 0, "one to four ticks a frame"
+    met = bench_live.targets([{"robots": 256, **r, "fps": 30.0}, {"robots": 4096, **r, "fps": 19.9}])
+    assert [t["met"] for t in met] == [True, False]
+
+
+def test_bench_without_xvfb_says_so_for_each_size(monkeypatch):
+    from space_ti import bench_live
+
+    monkeypatch.setattr(bench_live.shutil, "which", lambda name: None)
+    out = bench_live.live_fps(True, "kth-50010539")
+    assert out == [{"robots": n, "error": "Xvfb is not installed (apt-get install xvfb)"} for n in bench_live.SIZES]
+    assert [t["met"] for t in bench_live.targets(out)] == [None, None]
