@@ -1,5 +1,6 @@
-"""The benchmark: throughput, per-stage times, the NumPy ratio, batching, start-up, memory, and the paper
-sweep projected from a sample of it (`space_ti.bench_sweep`).
+"""The benchmark: throughput, per-stage times, the NumPy ratio, batching, start-up, memory, the paper
+sweep projected from a sample of it (`bench_sweep`), and the live window's frame rate (`bench_live`),
+against the performance targets (`bench_targets`).
 
 Every measurement runs in its own subprocess (`python -m space_ti.bench SPEC`), because Taichi's thread
 count is fixed per process and a process's peak memory (ru_maxrss) only grows. The setting is fixed here,
@@ -16,13 +17,13 @@ import subprocess
 import sys
 import tempfile
 import time
-from pathlib import Path
 
 from space_ti.bench_sweep import format_sweep, sweep_projection
-from space_ti.presets import PAPER_PRESETS  # noqa: F401  (the CLI checks the maps of bench.PAPER_PRESETS)
 from space_ti.bench_targets import targets
+from space_ti.paths import maps_dir
+from space_ti.presets import PAPER_PRESETS  # noqa: F401  (the CLI checks the maps of bench.PAPER_PRESETS)
 
-MAPS_DIR = Path(__file__).resolve().parents[2] / "shared" / "maps"
+MAPS_DIR = maps_dir()
 MAPS = {
     "kth-50010539": ("kth/osu_gazebo_worlds/50010539.world", 0.5),
     "houseexpo-0a1b29db": ("houseexpo/0a1b29dba355df2ab02630133187bfab.json", 1.0),
@@ -230,6 +231,12 @@ def suite(quick: bool, log=print) -> dict:
     log("sweep: a sample of the paper sweep run by `run_sweep` with 2 workers, and the full sweep projected")
     res["sweep"] = sweep_projection(quick, MAPS_DIR)
     log("  " + format_sweep(res["sweep"]))
+    from space_ti import bench_live
+
+    log("live window: frames per second of LiveApp with a fixed script under Xvfb (KTH)")
+    res["live"] = bench_live.live_fps(quick, maps[0])
+    for r in res["live"]:
+        log("  " + bench_live.fmt(r))
     res["targets"] = targets(res)
     log("targets")
     for t in res["targets"]:

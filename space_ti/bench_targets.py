@@ -64,8 +64,11 @@ TARGETS = (
 
 
 def targets(res: dict) -> list[dict]:
+    """The rows of TARGETS, then the live window's (`bench_live.targets`)."""
+    from space_ti.bench_live import targets as live_targets
+
     out = []
     for t in TARGETS:
         v = t.figure(res)
         out.append(dict(name=t.name, value=t.shown.format(v) if v else "n/a", met=t.met(v) if v else None))
-    return out
+    return out + live_targets(res.get("live", []))

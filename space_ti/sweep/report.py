@@ -1,20 +1,25 @@
 """Table I and Fig. 1 of the paper from a results database, plus the same numbers as JSON.
 
 Statistics are over every (map, seed) run of a (dataset, N, method) cell: mean and t-based 95 % CI.
-SPACE is compared with `frontier` on pairs with the same map, seed and N (paired t-test of the contact
-rates). A censored run did not reach the coverage target within max_time; its coverage time enters as
-the ticks it ran, a lower bound.
+SPACE is compared with `frontier` on pairs with the same map, seed and N (paired t-test and paired
+Wilcoxon signed-rank test of the contact rates). A censored run did not reach the coverage target within
+max_time; its coverage time enters as the ticks it ran, a lower bound. A flagged run reached the target
+at placement or inside the start-up window, where no contact is counted: its contact rate says nothing,
+so a pair with a flagged run is left out of the comparison (no win, no share of a gain).
 """
 
 from __future__ import annotations
 
 import csv
+import json
 import math
 from collections import defaultdict
 from pathlib import Path
 
+from space_ti.config import SimConfig
 from space_ti.io import atomic_path, write_json
-from space_ti.sweep.stats import paired_t_test, summarize
+from space_ti.sweep.claims import Claim, check_claims, claim_lines
+from space_ti.sweep.stats import WILCOXON_ZERO_METHOD, paired_t_test, summarize, wilcoxon_signed_rank
 
 METHOD_ORDER = ("frontier", "mmpf", "alloc", "lane", "space", "random")
 LABELS = {"frontier": "Front.", "mmpf": "MMPF", "alloc": "MinP", "lane": "Lane", "space": "SPACE",
@@ -31,23 +36,40 @@ def _t_cov(row: dict) -> float:
     return float(row["ticks"] if row["censored"] else row["t_cov"])
 
 
+def flagged(row: dict) -> bool:
+    """Covered at placement (T_cov = 0) or inside the start-up window: no contact of the run was counted."""
+    if row["censored"]:
+        return False
+    # Only the two parameters that define the window: a database may hold keys this version does not know.
+    stored = json.loads(row["config"])
+    startup = SimConfig(**{k: stored[k] for k in ("startup_window", "tick") if k in stored}).startup_ticks
+    return row["t_cov"] <= startup
+
+
 def _compare(base: list[dict], ours: list[dict]) -> dict:
-    """SPACE against frontier on the (map, seed) pairs both have."""
+    """SPACE against frontier on the (map, seed) pairs both have, neither run flagged."""
     b = {(r["map_hash"], r["seed"]): r for r in base}
     o = {(r["map_hash"], r["seed"]): r for r in ours}
-    pairs = sorted(set(b) & set(o))
+    both = sorted(set(b) & set(o))
+    pairs = [k for k in both if not (flagged(b[k]) or flagged(o[k]))]
     cr_b = [b[k]["contact_rate"] for k in pairs]
     cr_o = [o[k]["contact_rate"] for k in pairs]
-    t, p, n = paired_t_test(cr_b, cr_o)
+    t_test = paired_t_test(cr_b, cr_o)
+    signed_rank = wilcoxon_signed_rank(cr_b, cr_o)
     mean_b = summarize(cr_b).mean if pairs else math.nan
     mean_o = summarize(cr_o).mean if pairs else math.nan
     tb = summarize(_t_cov(b[k]) for k in pairs).mean if pairs else math.nan
     to = summarize(_t_cov(o[k]) for k in pairs).mean if pairs else math.nan
+    contested = [k for k in pairs if b[k]["contacts"] or o[k]["contacts"]]
     return {
-        "pairs": n,
+        "pairs": len(pairs),
+        "flagged_pairs": len(both) - len(pairs),
         "gain": mean_b / mean_o if pairs and mean_o > 0 and mean_b > 0 else None,
-        "t": t, "p": p,
-        "no_more_contacts": (sum(o[k]["contacts"] <= b[k]["contacts"] for k in pairs) / len(pairs)) if pairs else None,
+        "t": t_test.statistic, "p": t_test.p,
+        "wilcoxon_w": signed_rank.statistic, "wilcoxon_p": signed_rank.p, "wilcoxon_pairs": signed_rank.n,
+        "pairs_with_contact": len(contested),
+        "no_more_contacts": (sum(o[k]["contacts"] <= b[k]["contacts"] for k in contested) / len(contested))
+                            if contested else None,
         "delta_t_cov_pct": 100.0 * (to - tb) / tb if pairs and tb > 0 else None,
     }
 
@@ -75,6 +97,7 @@ def build(rows: list[dict]) -> dict:
                 row["methods"][m] = {
                     "runs": len(runs),
                     "censored": sum(bool(r["censored"]) for r in runs),
+                    "flagged": sum(flagged(r) for r in runs),
                     "contact_rate": summarize(r["contact_rate"] for r in runs).as_dict(),
                     "wall_contact_rate": summarize(r["wall_contact_rate"] for r in runs).as_dict(),
                     "t_cov": summarize(_t_cov(r) for r in runs).as_dict(),
@@ -128,12 +151,12 @@ def _space_cells(row: dict) -> list[str]:
     gain = cmp_.get("gain")
     frac = cmp_.get("no_more_contacts")
     return [time, "--" if delta is None else f"{delta:+.0f}%", "--" if gain is None else f"{gain:.1f}x",
-            _p(cmp_.get("p")), "--" if frac is None else f"{100 * frac:.0f}%"]
+            _p(cmp_.get("p")), _p(cmp_.get("wilcoxon_p")), "--" if frac is None else f"{100 * frac:.0f}%"]
 
 
-def _censored(row: dict) -> str:
+def _share(row: dict, key: str) -> str:
     total = sum(c["runs"] for c in row["methods"].values())
-    return f"{sum(c['censored'] for c in row['methods'].values())}/{total}"
+    return f"{sum(c[key] for c in row['methods'].values())}/{total}"
 
 
 def _notes() -> list[str]:
@@ -141,10 +164,14 @@ def _notes() -> list[str]:
              "window; mean ± 95 % t-interval half-width over maps and seeds; row minimum in bold.",
              "SPACE T_cov: mean ticks to the coverage target; Δ: its difference from frontier on the same "
              "(map, seed) pairs (negative is faster); gain: frontier contact rate / SPACE contact rate; "
-             "p: two-sided paired t-test of the contact rates on those pairs; ≤: share of pairs where SPACE has "
-             "no more contacts than frontier.",
+             "p: two-sided paired t-test of the contact rates on those pairs; W p: two-sided paired Wilcoxon "
+             "signed-rank test of the same pairs, pairs with equal rates dropped "
+             f"(zero_method={WILCOXON_ZERO_METHOD!r}); "
+             "≤: share of the pairs where either had a contact in which SPACE has no more contacts than frontier.",
              "Censored: runs that did not reach the coverage target within max_time; their T_cov counts as the "
-             "ticks run, a lower bound, so means that include them understate the coverage time."]
+             "ticks run, a lower bound, so means that include them understate the coverage time.",
+             "Flagged: runs that reached the coverage target at placement or inside the start-up window, where "
+             "no contact is counted; a (map, seed) pair with a flagged run is left out of Δ, gain, p, W p and ≤."]
 
 
 
@@ -152,15 +179,16 @@ def markdown(doc: dict) -> str:
     lines = ["# Table I: contact rate and SPACE's efficiency and safety", ""]
     for ds in doc["datasets"]:
         methods = ds["methods"]
-        lines += [f"## {ds['dataset']}: {len(ds['maps'])} maps, {len(ds['seeds'])} seeds", ""]
+        lines += [f"## {ds['dataset']}: {counted(len(ds['maps']), 'map')}, {counted(len(ds['seeds']), 'seed')}", ""]
         if ds["configurations"] > 1:
             # A database can hold sweeps of several parameter sets; averaging across them would mislead.
             lines += [f"**Warning: these runs mix {ds['configurations']} different configurations.**", ""]
-        head = ["N"] + [LABELS.get(m, m) for m in methods] + ["SPACE T_cov", "Δ", "gain", "p", "≤", "censored"]
+        head = ["N"] + [LABELS.get(m, m) for m in methods] + ["SPACE T_cov", "Δ", "gain", "p", "W p", "≤",
+                                                              "censored", "flagged"]
         lines += ["| " + " | ".join(head) + " |", "|" + "---:|" * len(head)]
         for row in ds["rows"]:
             cells = [str(row["N"])] + _cells(row, methods, lambda s: f"**{s}**", " ± ") + _space_cells(row)
-            lines.append("| " + " | ".join(cells + [_censored(row)]) + " |")
+            lines.append("| " + " | ".join(cells + [_share(row, "censored"), _share(row, "flagged")]) + " |")
         lines += ["", f"Path length per covered area (m/m²), {ds['dataset']}:", ""]
         lines += ["| N | " + " | ".join(LABELS.get(m, m) for m in methods) + " |", "|" + "---:|" * (len(methods) + 1)]
         for row in ds["rows"]:
@@ -169,6 +197,11 @@ def markdown(doc: dict) -> str:
             lines.append(f"| {row['N']} | " + " | ".join(vals) + " |")
         lines.append("")
     lines += ["Notes:", ""] + [f"- {n}" for n in _notes()] + [""]
+    if doc.get("claims"):
+        lines += ["## The paper's claims", ""]
+        for line in claim_lines(doc["claims"]):
+            lines.append(f"  - {line.strip()}" if line.startswith(" ") else f"- {line}")
+        lines.append("")
     return "\n".join(lines)
 
 
@@ -179,17 +212,18 @@ def _tex_escape(s: str) -> str:
 
 def latex(doc: dict) -> str:
     methods = _method_order({m for ds in doc["datasets"] for m in ds["methods"]})
-    ncol = 1 + len(methods) + 5
-    lines = [r"\begin{tabular}{@{}l" + "r" * (len(methods) + 5) + "@{}}", r"\toprule",
+    ncol = 1 + len(methods) + 6
+    lines = [r"\begin{tabular}{@{}l" + "r" * (len(methods) + 6) + "@{}}", r"\toprule",
              rf"& \multicolumn{{{len(methods)}}}{{c}}{{Contact rate (lower safer)}} & "
-             r"\multicolumn{5}{c}{SPACE eff.\ \& safety} \\",
-             "$N$ & " + " & ".join(LABELS.get(m, m) for m in methods) + r" & Time & $\Delta$ & gain & $p$ & $\le$ \\",
+             r"\multicolumn{6}{c}{SPACE eff.\ \& safety} \\",
+             "$N$ & " + " & ".join(LABELS.get(m, m) for m in methods)
+             + r" & Time & $\Delta$ & gain & $p$ & $p_W$ & $\le$ \\",
              r"\midrule"]
     for i, ds in enumerate(doc["datasets"]):
         if i:
             lines.append(r"\midrule")
         lines.append(rf"\multicolumn{{{ncol}}}{{@{{}}l}}{{\textit{{{_tex_escape(ds['dataset'])}: "
-                     rf"{len(ds['maps'])} maps, {len(ds['seeds'])} seeds}}}}\\")
+                     rf"{counted(len(ds['maps']), 'map')}, {counted(len(ds['seeds']), 'seed')}}}}}\\")
         for row in ds["rows"]:
             cells = [str(row["N"])] + _cells(row, methods, lambda s: rf"\textbf{{{s}}}", r" $\pm$ ")
             cells += [_tex_escape(c).replace("<", "$<$").replace("≤", r"$\le$") for c in _space_cells(row)]
@@ -204,8 +238,9 @@ def csv_rows(doc: dict) -> list[list]:
     head = ["dataset", "N"]
     for m in methods:
         head += [f"{m}_contact_rate", f"{m}_contact_rate_ci95", f"{m}_t_cov", f"{m}_path_per_area", f"{m}_runs",
-                 f"{m}_censored"]
-    head += ["space_delta_t_cov_pct", "safety_gain", "p_value", "no_more_contacts_frac", "pairs"]
+                 f"{m}_censored", f"{m}_flagged"]
+    head += ["space_delta_t_cov_pct", "safety_gain", "p_value", "wilcoxon_p_value", "wilcoxon_pairs",
+             "no_more_contacts_frac", "pairs_with_contact", "pairs", "flagged_pairs"]
     out = [head]
     for ds in doc["datasets"]:
         for row in ds["rows"]:
@@ -213,15 +248,30 @@ def csv_rows(doc: dict) -> list[list]:
             for m in methods:
                 c = row["methods"].get(m)
                 line += ([c["contact_rate"]["mean"], c["contact_rate"]["ci95"], c["t_cov"]["mean"],
-                          c["path_per_area"]["mean"], c["runs"], c["censored"]] if c else [""] * 6)
+                          c["path_per_area"]["mean"], c["runs"], c["censored"], c["flagged"]] if c else [""] * 7)
             cmp_ = row["space_vs_frontier"] or {}
-            line += [cmp_.get("delta_t_cov_pct", ""), cmp_.get("gain", ""),
-                     cmp_.get("p", ""), cmp_.get("no_more_contacts", ""), cmp_.get("pairs", "")]
+            line += [cmp_.get(k, "") for k in ("delta_t_cov_pct", "gain", "p", "wilcoxon_p", "wilcoxon_pairs",
+                                                "no_more_contacts", "pairs_with_contact", "pairs", "flagged_pairs")]
             out.append(["" if v is None else v for v in line])
     return out
 
 
+def counted(n: int, noun: str) -> str:
+    """`1 map`, `2 maps`."""
+    return f"{n} {noun}" if n == 1 else f"{n} {noun}s"
+
 def figure(doc: dict, png: Path, pdf: Path) -> None:
+    import matplotlib.pyplot as plt
+
+    fig = fig1(doc)
+    for target in (png, pdf):
+        with atomic_path(target) as tmp:
+            fig.savefig(tmp, dpi=150)
+    plt.close(fig)
+
+
+def fig1(doc: dict):
+    """Fig. 1: contact rate against coverage time, one panel per dataset, one line per method."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -243,21 +293,23 @@ def figure(doc: dict, png: Path, pdf: Path) -> None:
                 for (nn, _), xi, yi in zip(pts, x, y):
                     ax.annotate(f"N={nn}", (xi, yi), textcoords="offset points", xytext=(4, 4), fontsize=7)
         ax.set_yscale("symlog", linthresh=1e-2)
+        ax.set_ylim(bottom=0)  # a rate is never negative; without contacts the autoscale centres 0
         ax.set_xlabel("coverage time $T_{cov}$ (ticks)")
         ax.set_ylabel("contact rate (per robot per 100 ticks)")
-        ax.set_title(f"{ds['dataset']} ({len(ds['maps'])} maps, {len(ds['seeds'])} seeds)", fontsize=10)
+        ax.set_title(f"{ds['dataset']} ({counted(len(ds['maps']), 'map')}, {counted(len(ds['seeds']), 'seed')})",
+                     fontsize=10)
         ax.grid(alpha=0.3, which="both")
         ax.legend(fontsize=8)
     fig.tight_layout()
-    for target in (png, pdf):
-        with atomic_path(target) as tmp:
-            fig.savefig(tmp, dpi=150)
-    plt.close(fig)
+    return fig
 
 
-def write_report(rows: list[dict], out_dir: Path) -> dict[str, Path]:
+def write_report(rows: list[dict], out_dir: Path) -> tuple[dict[str, Path], list[Claim]]:
+    """Every output file, and the paper's claims checked on the same numbers (also in the JSON and Markdown)."""
     doc = build(rows)
     doc["notes"] = _notes()
+    claims = check_claims(doc)
+    doc["claims"] = [c.as_dict() for c in claims]
     paths = {name: out_dir / name for name in OUTPUTS}
     for name, text in (("table1.md", markdown(doc)), ("table1.tex", latex(doc))):
         with atomic_path(paths[name]) as tmp:
@@ -265,17 +317,7 @@ def write_report(rows: list[dict], out_dir: Path) -> dict[str, Path]:
     with atomic_path(paths["table1.csv"]) as tmp:
         with open(tmp, "w", newline="", encoding="utf-8") as fh:
             csv.writer(fh).writerows(csv_rows(doc))
-    write_json(paths["results.json"], _json_safe(doc))
+    write_json(paths["results.json"], doc)
     figure(doc, paths["fig1.png"], paths["fig1.pdf"])
-    return paths
+    return paths, claims
 
-
-def _json_safe(x):
-    """NaN and infinity become null, so the JSON parses in strict readers too."""
-    if isinstance(x, float) and not math.isfinite(x):
-        return None
-    if isinstance(x, dict):
-        return {k: _json_safe(v) for k, v in x.items()}
-    if isinstance(x, (list, tuple)):
-        return [_json_safe(v) for v in x]
-    return x
