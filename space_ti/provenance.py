@@ -18,7 +18,7 @@ import numpy as np
 # Modules of the packages below that only present, store or time results, or check the model against a
 # reference: they cannot change a run. Everything else in those packages is fingerprinted, so a new module
 # counts by default.
-_PRESENTATION = {"cli.py", "io.py", "paths.py", "reference.py", "provenance.py"}
+_PRESENTATION = {"cli.py", "io.py", "paths.py", "presets.py", "reference.py", "provenance.py"}
 
 
 def _model_files() -> list[Path]:
@@ -60,7 +60,7 @@ def planned_scene_hash(plan, config, robots: int, layouts: dict | None = None) -
     """The scene hash a simulation of `robots` robots on `plan` will have, without building one; `layouts`
     caches the layout per plan across calls (it is the costly part)."""
     from space_ti.maps import place_robots
-    from space_ti.simulation import layout_of
+    from space_ti.layout import layout_of
 
     key = (plan.content_hash, config.robot_radius)
     layout = layouts.get(key) if layouts is not None else None

@@ -149,13 +149,13 @@ def test_expansion_keys_and_where(tmp_path):
 def test_keys_follow_the_processed_scene_not_only_the_map_file(tmp_path, monkeypatch):
     """Door carving, the start cell and placement are code, not file content: a change to any of them must
     change every key it touches, although the map file, its hash and the parameters stay the same."""
+    import space_ti.layout as layout
     import space_ti.maps as maps
     import space_ti.scenes as scenes
-    import space_ti.simulation as simulation
 
     preset = load_preset(str(tiny(tmp_path, "s", methods=("space",), robots=(8,), seeds=1, batch=1)))
     (base,) = expand(preset, MAPS)
-    real_place, real_finish, real_start = maps.place_robots, maps.procedural_map, simulation.start_point
+    real_place, real_finish, real_start = maps.place_robots, maps.procedural_map, layout.start_point
 
     def shifted_placement(*args, **kwargs):
         return real_place(*args, **kwargs) + np.float32(0.01)
@@ -172,7 +172,7 @@ def test_keys_follow_the_processed_scene_not_only_the_map_file(tmp_path, monkeyp
         return int(ys[len(ys) // 2]), int(xs[len(xs) // 2])
 
     for module, name, patch in ((maps, "place_robots", shifted_placement), (scenes, "procedural_map", one_more_wall),
-                                (simulation, "start_point", other_start)):
+                                (layout, "start_point", other_start)):
         with monkeypatch.context() as m:
             m.setattr(module, name, patch)
             (task,) = expand(preset, MAPS)
