@@ -200,13 +200,14 @@ def test_report_of_one_contact_free_map_counts_in_the_singular_and_keeps_rates_n
     from space_ti.sweep.report import fig1
 
     rows = [row(m, 16, "a", 1, 0.0, 700) for m in ("frontier", "space")]
-    paths = write_report(rows, tmp_path)
+    paths, _ = write_report(rows, tmp_path)
     assert "## Homes: 1 map, 1 seed" in paths["table1.md"].read_text()
     assert "1 map, 1 seed" in paths["table1.tex"].read_text()
     fig = fig1(build(rows))
     (ax,) = fig.axes
     assert ax.get_ylim()[0] >= 0, "no negative contact-rate axis"
     assert ax.get_title() == "Homes (1 map, 1 seed)"
+
 
 def test_report_cli(tmp_path):
     db = tmp_path / "r.sqlite"

@@ -320,14 +320,25 @@ def test_sigkill_mid_sweep_then_resume_loses_and_duplicates_nothing(tmp_path):
     assert sorted(keys) == sorted(expected)
 
 
+def test_robots_that_do_not_fit_stop_the_sweep_before_any_run(tmp_path):
+    # Placement is part of planning (it is hashed into every key), so a size that cannot be placed is a
+    # one-line error before any worker starts, not hours later.
+    res = cli("sweep", tiny(tmp_path, "crowd", robots=(20000,), seeds=1, batch=1), "--db", tmp_path / "c.sqlite")
+    assert res.returncode == 2 and "20000 robots do not fit" in res.stderr, res.stderr
+    assert len(res.stderr.strip().splitlines()) == 1 and not (tmp_path / "c.sqlite").exists()
+
+
 def test_failing_run_is_stored_and_retried_on_request(tmp_path):
-    # 20000 robots do not fit in the procedural building: the worker raises before any kernel compiles.
-    preset = tiny(tmp_path, "fail", robots=(20000,), seeds=1, batch=1)
+    # 2.1e9 ticks of per-tick curves (34 GB) pass planning but not the simulation's memory check, which
+    # raises in the worker before any kernel compiles.
+    preset = tmp_path / "fail.toml"
+    preset.write_text(tiny(tmp_path, "x", robots=(4,), seeds=1, batch=1).read_text()
+                      .replace("max_time = 120.0", "max_time = 2.1e6\ntick = 0.001"))
     db = tmp_path / "fail.sqlite"
     res = cli("sweep", preset, "--db", db, "--workers", "1", "--quiet")
-    assert res.returncode == 1 and "0 runs done, 1 failed" in res.stdout
+    assert res.returncode == 1 and "0 runs done, 1 failed" in res.stdout, res.stdout + res.stderr
     (row,) = rows(db).values()
-    assert row["status"] == "failed" and "do not fit" in row["error"] and row["contact_rate"] is None
+    assert row["status"] == "failed" and "GiB of fields" in row["error"] and row["contact_rate"] is None
     again = cli("sweep", preset, "--db", db, "--workers", "1", "--quiet")
     assert "0 runs done, 0 failed, 1 already stored" in again.stdout
     retry = cli("sweep", preset, "--db", db, "--workers", "1", "--quiet", "--retry-failed")
