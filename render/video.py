@@ -19,14 +19,6 @@ def check_video_path(path) -> Path:
     return check_output(path, SUFFIXES, "videos")
 
 
-def frame_ticks(total: int, every: int) -> list[int]:
-    """Ticks a video of `total` ticks shows: 0, every, 2 every, ... and the last one."""
-    ticks = list(range(0, total + 1, every))
-    if ticks[-1] != total:
-        ticks.append(total)
-    return ticks
-
-
 def side_by_side(images: list[np.ndarray]) -> np.ndarray:
     h = max(i.shape[0] for i in images)
     cols = []

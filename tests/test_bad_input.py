@@ -12,7 +12,6 @@ import json
 import os
 import resource
 import subprocess
-import sys
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 from pathlib import Path

@@ -255,13 +255,12 @@ def test_grid_figure_has_rows_by_columns_equal_panels(plan, runs, tmp_path, suff
 def test_video_decodes_with_the_expected_frames(plan, tmp_path):
     import imageio.v2 as imageio
 
-    from space_ti.render.video import SEPARATOR, frame_ticks, write_run_video
+    from space_ti.render.video import SEPARATOR, write_run_video
 
-    assert frame_ticks(45, 10) == [0, 10, 20, 30, 40, 45]
     out = tmp_path / "run.mp4"
     info = write_run_video(plan, ["frontier", "space"], ROBOTS, 1, CONFIG, out, fps=10, every=10, ticks=45,
                            overlay="D_f", panel_width=301, progress=False)
-    assert info["frames"] == 6 and info["ticks"] == 45
+    assert info["frames"] == 6 and info["ticks"] == 45  # ticks 0, 10, 20, 30, 40 and the last, 45
     reader = imageio.get_reader(out)
     frames = [f for f in reader]
     reader.close()
@@ -360,14 +359,15 @@ def test_bad_input_is_one_line_and_leaves_no_file(tmp_path, capsys):
 
 
 def test_preset_runs_what_exists_and_checks_what_is_named(plan, tmp_path, capsys):
-    from space_ti.commands.figure import preset_methods, presets
+    from space_ti.commands.figure import preset_methods
     from space_ti.config import read_toml
+    from space_ti.presets import presets
 
-    assert {"fig3", "fig4"} <= set(presets())
+    assert {"fig3", "fig4"} == set(presets("figure"))
     kept, missing = preset_methods(["frontier", "nosuch", "space"])
     assert kept == ["frontier", "space"] and missing == ["nosuch"]
     # A maps folder holding the procedural building under fig4's map name (same shape: kernels reused).
-    rel = read_toml(presets()["fig4"])["figure"]["map"]
+    rel = read_toml(presets("figure")["fig4"])["figure"]["map"]
     target = tmp_path / "maps" / rel
     target.parent.mkdir(parents=True)
     cv2.imwrite(str(target.with_suffix(".png")), np.where(plan.occ[::-1] == 1, 0, 255).astype(np.uint8))

@@ -155,7 +155,7 @@ def test_keys_follow_the_processed_scene_not_only_the_map_file(tmp_path, monkeyp
 
     preset = load_preset(str(tiny(tmp_path, "s", methods=("space",), robots=(8,), seeds=1, batch=1)))
     (base,) = expand(preset, MAPS)
-    real_place, real_finish, real_start = maps.place_robots, maps.procedural_map, layout.start_point
+    real_place, real_finish = maps.place_robots, maps.procedural_map
 
     def shifted_placement(*args, **kwargs):
         return real_place(*args, **kwargs) + np.float32(0.01)

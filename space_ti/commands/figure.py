@@ -9,30 +9,13 @@ from __future__ import annotations
 
 import sys
 import time
-from pathlib import Path
 
 from space_ti.commands.common import add_config_args, add_map_args, config_from, plan_from, positive_int
 from space_ti.errors import SpaceError
 from space_ti.paths import MAPS_ENV, maps_dir
+from space_ti.presets import presets
 
 FIGURE_KEYS = {"kind", "map", "map_scale", "robots", "methods", "ticks", "seed", "panel_width", "width_in"}
-
-
-def presets() -> dict[str, Path]:
-    import importlib.util
-
-    from space_ti.config import read_toml
-
-    # Found without importing space_ti.scenes, which pulls in Taichi: `--help` stays fast.
-    scenes_dir = Path(next(iter(importlib.util.find_spec("space_ti.scenes").submodule_search_locations)))
-    out = {}
-    for path in sorted(scenes_dir.glob("*.toml")):
-        try:
-            if "figure" in read_toml(path):
-                out[path.stem] = path
-        except SpaceError:
-            continue  # a broken scene file is reported by whoever uses it, not by every --help
-    return out
 
 
 def _common(q, preset: bool) -> None:
@@ -59,7 +42,7 @@ def register(sub) -> None:
     q = fsub.add_parser("trajectories", help="rows of methods, columns of instants, on one map")
     add_map_args(q)
     _common(q, preset=False)
-    for name, path in presets().items():
+    for name, path in presets("figure").items():
         q = fsub.add_parser(name, help=f"the preset {path.name}")
         q.add_argument("--maps-dir", metavar="DIR", help="map data folder (default $SPACE_TI_MAPS or ../shared/maps)")
         _common(q, preset=True)

@@ -5,8 +5,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from space_ti.commands.sweep import add_selection_args
-
-PRESETS = ("paper-houseexpo", "paper-kth")
+from space_ti.presets import PAPER_PRESETS
 
 
 def register(sub) -> None:
@@ -25,7 +24,7 @@ def main(args) -> int:
     out.mkdir(parents=True, exist_ok=True)
     db = out / "results.sqlite"
     failed = 0
-    for name in PRESETS:
+    for name in PAPER_PRESETS:
         failed += sweep_preset(name, args, str(db)).failed
     paths = report(str(db), str(out))
     print(f"Table I: {paths['table1.md']}  Fig. 1: {paths['fig1.png']}  (database {db}; rerun to resume)")
