@@ -49,18 +49,25 @@ def state_key(envs: int, robots: int, map_shape: tuple[int, int], cfg: SimConfig
 
 
 class StatePool:
-    """Released states by shape, so a sweep's next run on the same map reuses fields and compiled kernels."""
+    """Released states by shape, so a sweep's next run on the same map reuses fields and compiled kernels.
+
+    A simulation's finalizer may run inside the garbage collector, at any allocation: in the middle of
+    compiling a kernel or of building another state's fields. Freeing fields there is not safe, so a
+    release only queues the state; the queue is settled (states pooled, the oldest beyond `keep` freed)
+    when a simulation takes a state or one is closed, at points of the program's own choosing."""
 
     def __init__(self, keep: int = 2):
         self.keep = keep
         self.free: dict[tuple, list] = {}
+        self.released: list = []
 
-    def take(self, key):
-        items = self.free.get(key)
-        return items.pop() if items else None
+    def release(self, key, item) -> None:
+        self.released.append((key, item))
 
-    def give(self, key, item) -> None:
-        self.free.setdefault(key, []).append(item)
+    def settle(self) -> None:
+        while self.released:
+            key, item = self.released.pop(0)
+            self.free.setdefault(key, []).append(item)
         while sum(len(v) for v in self.free.values()) > self.keep:
             oldest = next(k for k, v in self.free.items() if v)
             state, method = self.free[oldest].pop(0)
@@ -68,6 +75,11 @@ class StatePool:
             state.destroy()
             if not self.free[oldest]:
                 del self.free[oldest]
+
+    def take(self, key):
+        self.settle()
+        items = self.free.get(key)
+        return items.pop() if items else None
 
 
 pool = StatePool()

@@ -75,7 +75,7 @@ class Simulation:
             self.state = S.SwarmState(B, robot_cap, cells, density_cells, disk, self.max_ticks, self.record_chunk)
             self.method = self.method_cls(self.state)
         self.state.load_scene(plan.occ, self.layout.cspace, self.layout.reach, self.density_free, disk, bucket_cols, N)
-        self._finalizer = weakref.finalize(self, capacity.pool.give, key, (self.state, self.method))
+        self._finalizer = weakref.finalize(self, capacity.pool.release, key, (self.state, self.method))
 
         self.target_cells = int(math.ceil(cfg.coverage_target * self.layout.reach_cells))
         consts = S.C.pack({**cfg.to_dict(), "cell_size": plan.cell, "bucket": bucket,
@@ -161,6 +161,7 @@ class Simulation:
     def close(self) -> None:
         """Give the fields back for reuse by the next simulation of the same shape."""
         self._finalizer()
+        capacity.pool.settle()
 
     # ---------------------------------------------------------------------------------------------- views
     @property

@@ -168,3 +168,30 @@ def test_cli_run_writes_results(tmp_path):
     assert doc["metrics"]["censored"] is True and doc["metrics"]["ticks"] == 300
     assert doc["space_ti_version"]
     assert snap.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_a_released_state_is_freed_only_when_the_pool_settles():
+    """A simulation's finalizer may run inside the garbage collector, while a kernel compiles or another
+    state's fields are built: releasing only queues; fields are freed when the pool settles."""
+    from space_ti.capacity import StatePool
+
+    freed = []
+
+    class Item:
+        def __init__(self, name):
+            self.name = name
+
+        def destroy(self):
+            freed.append(self.name)
+
+    pool = StatePool(keep=1)
+    items = [(Item(f"state{k}"), Item(f"method{k}")) for k in range(3)]
+    for k, item in enumerate(items):
+        pool.release(("key", k), item)
+    assert freed == [] and pool.free == {}
+    assert pool.take(("key", 2)) is items[2]
+    assert freed == ["method0", "state0", "method1", "state1"]
+    pool.release(("key", 2), items[2])
+    assert not any(pool.free.values()) and freed == ["method0", "state0", "method1", "state1"]
+    pool.settle()
+    assert pool.free == {("key", 2): [items[2]]}
