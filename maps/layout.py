@@ -191,7 +191,10 @@ def start_point(occ: np.ndarray, cspace: np.ndarray) -> tuple[int, int]:
     if not cspace.any():
         raise SpaceError("map has no free cell where a robot body fits")
     dt = cv2.distanceTransform((occ == 0).astype(np.uint8), cv2.DIST_L2, cv2.DIST_MASK_PRECISE)
-    dt = np.where(cspace, dt, -1.0)
+    # Rounded before the argmax: once Taichi has started in the process, OpenCV's transform can differ in
+    # the last bit (17.464249 against 17.46425 for two equally open cells), which moved the start across
+    # the map from one process to the next.
+    dt = np.where(cspace, np.round(dt, 3), -1.0)
     iy, ix = np.unravel_index(int(np.argmax(dt)), dt.shape)
     return int(iy), int(ix)
 

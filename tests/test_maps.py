@@ -555,3 +555,22 @@ def test_maps_info_prints_only_the_description_and_needs_no_taichi(cli_probe):
     lines = proc.stdout.splitlines()
     assert lines[0] == "name: procedural-s2", "the description comes first: no Taichi banner"
     assert lines[-1] == "probe: taichi absent", "describing a map does not import Taichi"
+
+
+def test_equally_open_cells_give_the_start_to_the_smallest_index_despite_last_bit_noise(monkeypatch):
+    """Once Taichi has started, OpenCV's distance transform can differ in the last bit between two equally
+    open cells; the start must not move across the map with it."""
+    import space_ti.maps.layout as layout_mod
+
+    occ = np.ones((5, 9), np.uint8)
+    occ[1:4, 1:8] = 0
+    cspace = occ == 0
+    real = layout_mod.cv2.distanceTransform
+
+    def noisy(*args, **kwargs):
+        dt = real(*args, **kwargs)
+        dt[2, 6] = np.nextafter(dt[2, 2], np.float32(np.inf))  # the later cell a last bit more open
+        return dt
+
+    monkeypatch.setattr(layout_mod.cv2, "distanceTransform", noisy)
+    assert layout_mod.start_point(occ, cspace) == (2, 2)

@@ -6,10 +6,6 @@ Integers must agree exactly, floats to float32 rounding. The stage kernels are t
 test also checks that running them in order is exactly the fused tick.
 """
 
-import subprocess
-import sys
-from pathlib import Path
-
 import numpy as np
 import pytest
 
@@ -127,31 +123,15 @@ def test_collisions_in_a_crowd_match_the_reference(phases):
     np.testing.assert_allclose(sim.positions(), ref.pos, atol=1e-5)
 
 
-STAGED_VS_FUSED = """
-import numpy as np
-from space_ti import bench_phases as phases
-from tests.test_reference import make_sim
-
-fused, staged = make_sim(warm=9), make_sim(warm=9)
-fused.step(3)
-st = staged.state
-for _ in range(3):
-    for name in phases.STAGES:
-        phases.KERNELS[name](st, staged.method)
-for name in ("pos", "theta", "vel", "known", "phi_v", "rho_v", "dist", "contact_curve", "path_curve"):
-    np.testing.assert_array_equal(getattr(st, name).to_numpy(), getattr(fused.state, name).to_numpy(), err_msg=name)
-print("staged == fused")
-"""
-
-
-def test_stage_kernels_in_order_are_the_fused_tick():
-    # In a process of its own: after a full suite with an empty kernel cache, one of two live simulations of
-    # one shape in this process has shown another scene's robots (an open bug, see docs/determinism.md),
-    # which this test is not about.
-    root = Path(__file__).resolve().parents[1]
-    res = subprocess.run([sys.executable, "-c", STAGED_VS_FUSED], capture_output=True, text=True, cwd=root,
-                         timeout=900)
-    assert res.returncode == 0 and "staged == fused" in res.stdout, res.stdout + res.stderr[-3000:]
+def test_stage_kernels_in_order_are_the_fused_tick(phases):
+    fused, staged = make_sim(warm=9), make_sim(warm=9)
+    fused.step(3)
+    st = staged.state
+    for _ in range(3):
+        for name in phases.STAGES:
+            phases.KERNELS[name](st, staged.method)
+    for name in ("pos", "theta", "vel", "known", "phi_v", "rho_v", "dist", "contact_curve", "path_curve"):
+        np.testing.assert_array_equal(getattr(st, name).to_numpy(), getattr(fused.state, name).to_numpy(), err_msg=name)
 
 
 def test_reference_ticks_are_the_fused_tick_and_keep_its_invariants():
