@@ -3,9 +3,10 @@ from integers and fixed-order sums."""
 
 import taichi as ti
 
+from space_ti.anatomy import ALIGNED_COS, CROSSING, FOLLOWING, HEAD_ON, JAM, JAM_SPEED_FRACTION
 from space_ti.kernels.neighbours import for_each_neighbour
-from space_ti.kernels.sensing import for_each_wall_cell
-from space_ti.kernels.state import C, D_ROBOTS
+from space_ti.kernels.sensing import cell_of, for_each_wall_cell
+from space_ti.kernels.state import C, D_ROBOTS, P
 
 
 # What `touch_wall` reads (a point, the reach that counts as touching) and finds.
@@ -26,26 +27,66 @@ def near_wall(st: ti.template(), b: ti.i32, i: ti.i32, reach: ti.f32) -> ti.i32:
     return w.hit
 
 
-# What `count_contact` reads (robot i's position, the contact distance) and counts.
-Contacts = ti.types.struct(p=ti.math.vec2, contact=ti.f32, pairs=ti.i32)
+@ti.func
+def encounter(st: ti.template(), b: ti.i32, i: ti.i32, j: ti.i32) -> ti.i32:
+    """The kind of a contact (space_ti.anatomy.ENCOUNTERS): jam when both move slower than a fraction of the
+    wheel speed, else head-on, following or crossing by the angle between the headings."""
+    slow = ti.static(JAM_SPEED_FRACTION) * st.params[b, P.wheel_speed]
+    kind = CROSSING
+    if st.vel[b, i].norm() < slow and st.vel[b, j].norm() < slow:
+        kind = JAM
+    else:
+        aligned = ti.cos(st.theta[b, i] - st.theta[b, j])
+        if aligned < -ti.static(ALIGNED_COS):
+            kind = HEAD_ON
+        elif aligned > ti.static(ALIGNED_COS):
+            kind = FOLLOWING
+    return kind
+
+
+@ti.func
+def dissect_contact(st: ti.template(), b: ti.i32, i: ti.i32, j: ti.i32):
+    """One counted contact into the heat map at the pair's midpoint and into its encounter's counter; integer
+    adds, so the totals do not depend on the order of the pairs."""
+    c = cell_of(st, 0.5 * (st.pos[b, i] + st.pos[b, j]))
+    st.heat[b, c] += 1
+    st.encounters[b, encounter(st, b, i, j)] += 1
+
+
+# What `count_contact` reads (robot i's position, the contact distance, whether this tick's contacts count
+# for the run's metrics) and counts.
+Contacts = ti.types.struct(p=ti.math.vec2, contact=ti.f32, counted=ti.i32, pairs=ti.i32)
 
 
 @ti.func
 def count_contact(st: ti.template(), b: ti.i32, i: ti.i32, j: ti.i32, c: ti.template()):
     if j > i and (st.pos[b, j] - c.p).norm() < c.contact:
         c.pairs += 1
+        if c.counted:
+            dissect_contact(st, b, i, j)
+
+
+@ti.func
+def counts_contacts(st: ti.template(), b: ti.i32, t: ti.i32) -> ti.i32:
+    """Whether tick t is one whose contacts the metrics count: after the start-up window, and not after the
+    tick that reached the coverage target (the coverage is monotone, so the previous tick's tells)."""
+    counted = 0
+    if t > ti.cast(st.consts[C.startup_ticks], ti.i32):
+        if ti.cast(st.cover_curve[b, t - 1], ti.f32) < st.consts[C.target_cells]:
+            counted = 1
+    return counted
 
 
 @ti.func
 def measure(st: ti.template(), b: ti.i32, t: ti.i32):
     """The tick's velocities (displacement since `drive` over the tick), contacts (robot pairs with centres
-    closer than 2r + clearance), robots within the clearance of a wall, path driven this tick, and
-    coverage; marks the environment done at the coverage target."""
+    closer than 2r + clearance) and, on a counted tick, their anatomy, robots within the clearance of a
+    wall, path driven this tick, and coverage; marks the environment done at the coverage target."""
     for i in range(st.dims[D_ROBOTS]):
         st.vel[b, i] = (st.pos[b, i] - st.prev[b, i]) / st.consts[C.tick]
     radius = st.consts[C.robot_radius]
     contact = 2.0 * radius + st.consts[C.contact_clearance]
-    c = Contacts(p=ti.math.vec2(0.0, 0.0), contact=contact, pairs=0)
+    c = Contacts(p=ti.math.vec2(0.0, 0.0), contact=contact, counted=counts_contacts(st, b, t), pairs=0)
     walls = 0
     path = 0.0
     for i in range(st.dims[D_ROBOTS]):

@@ -16,6 +16,7 @@ import functools
 import numpy as np
 import taichi as ti
 
+from space_ti.anatomy import ENCOUNTERS
 from space_ti.config import hot_names, kernel_constant_names
 
 # Unknown / free / obstacle, as stored in `known`.
@@ -56,9 +57,10 @@ D_W, D_H, D_DW, D_DH, D_BUCKET_COLS, D_ROBOTS, D_HASH, D_HASH_COLS = range(8)
 NUM_DIMS = 8
 
 # Constants of a run: columns of `consts[:]`, the configuration's kernel constants and what a run derives
-# from the configuration and its scene (spatial-hash bucket side in metres, T_f in ticks, the covered cells
-# that end a run, whether reaching them does).
-C = Columns(kernel_constant_names() + ["bucket", "field_period_ticks", "target_cells", "stop_at_target"])
+# from the configuration and its scene (spatial-hash bucket side in metres, T_f and the start-up window in
+# ticks, the covered cells that end a run, whether reaching them does).
+C = Columns(kernel_constant_names() + ["bucket", "field_period_ticks", "startup_ticks", "target_cells",
+                                       "stop_at_target"])
 
 POW_TABLE = 1 << 14  # gamma^k is looked up for k below this, computed beyond it
 PROX_RAYS = 24  # the foot-bot's ring of proximity sensors
@@ -217,6 +219,9 @@ class SwarmState:
         self.contact_curve = place(ti.i32, (B, max_ticks + 1))
         self.wall_curve = place(ti.i32, (B, max_ticks + 1))
         self.path_curve = place(ti.f32, (B, max_ticks + 1))
+        # Contact anatomy of the counted ticks: pair-ticks per cell of the pair's midpoint, and per encounter.
+        self.heat = place(ti.i32, (B, cells))
+        self.encounters = place(ti.i32, (B, len(ENCOUNTERS)))
         # Per robot.
         self.pos = place(ti.f32, (B, N), 2)
         self.theta = place(ti.f32, (B, N))

@@ -14,6 +14,7 @@ import math
 
 import taichi as ti
 
+from space_ti.anatomy import ENCOUNTERS
 from space_ti.kernels import control, metrics, physics, sensing
 from space_ti.kernels.frontier import frontier_bfs
 from space_ti.kernels.neighbours import build_hash
@@ -123,6 +124,7 @@ def clear(st: ti.template()):
     for b, c in ti.ndrange(st.envs, st.dims[D_W] * st.dims[D_H]):
         st.known[b, c] = ti.cast(UNKNOWN, ti.i8)
         st.phi_v[b, c] = 0.0
+        st.heat[b, c] = 0
     for b, c in ti.ndrange(st.envs, st.dims[D_DW] * st.dims[D_DH]):
         st.rho_v[b, c] = 0.0
     for b, t in ti.ndrange(st.envs, st.max_ticks + 1):
@@ -136,6 +138,8 @@ def clear(st: ti.template()):
         st.cmd[b, i] = ti.math.vec2(0.0, 0.0)
         st.vis_n[b, i] = 0
         st.vis_cell[b, i] = -1
+    for b, k in ti.ndrange(st.envs, ti.static(len(ENCOUNTERS))):
+        st.encounters[b, k] = 0
     for b in range(st.envs):
         st.phi_base[b] = 0
         st.rho_base[b] = 0

@@ -72,6 +72,17 @@ class SimConfig:
     max_time: float = _p(1500.0, "s", 0.0, 1e7, lo_open=True, doc="a run that has not covered by then is censored")
     overlap_tolerance: float = _p(0.002, "m", 0.0, 0.1, lo_open=True, kernel=True,
                                   doc="largest robot overlap the collision solver leaves")
+    # Contact anatomy: where a contact happened (space_ti/anatomy.py). They classify cells after a run and
+    # change no simulation result.
+    narrow_width: float = _p(1.35, "m", 0.0, 20.0, lo_open=True,
+                             doc="anatomy: free width below which a stretch joining two places is a doorway or "
+                                 "narrow passage (1.5 door widths)")
+    corridor_width: float = _p(2.5, "m", 0.0, 20.0, lo_open=True,
+                               doc="anatomy: free width below which a long stretch is a corridor")
+    corridor_length: float = _p(4.0, "m", 0.0, 1000.0, lo_open=True,
+                                doc="anatomy: length from which a narrow stretch is a corridor, not a doorway")
+    start_radius: float = _p(1.0, "m", 0.0, 100.0,
+                             doc="anatomy: cells this close to a robot's start point are the start area")
 
     def __post_init__(self):
         for f in fields(self):

@@ -75,11 +75,13 @@ class Simulation:
             self.state = S.SwarmState(B, robot_cap, cells, density_cells, disk, self.max_ticks, self.record_chunk)
             self.method = self.method_cls(self.state)
         self.state.load_scene(plan.occ, self.layout.cspace, self.layout.reach, self.density_free, disk, bucket_cols, N)
+        self._places: np.ndarray | None = None
         self._finalizer = weakref.finalize(self, capacity.pool.release, key, (self.state, self.method))
 
         self.target_cells = int(math.ceil(cfg.coverage_target * self.layout.reach_cells))
         consts = S.C.pack({**cfg.to_dict(), "cell_size": plan.cell, "bucket": bucket,
-                           "field_period_ticks": cfg.field_period_ticks, "target_cells": self.target_cells,
+                           "field_period_ticks": cfg.field_period_ticks, "startup_ticks": cfg.startup_ticks,
+                           "target_cells": self.target_cells,
                            "stop_at_target": 1.0 if stop_at_target else 0.0})
         self.state.consts.from_numpy(consts)
         self._reset()
@@ -224,6 +226,18 @@ class Simulation:
         ix = np.minimum(((np.arange(W) + 0.5) * r).astype(int), rho.shape[1] - 1)
         return rho[np.ix_(iy, ix)]
 
+    def contact_heat(self, env: int = 0) -> np.ndarray:
+        """(H, W) counted contact pair-ticks per cell of the pair's midpoint (the anatomy's heat map)."""
+        return self._grid(self.state.heat, env).astype(np.int64)
+
+    def place_classes(self) -> np.ndarray:
+        """(H, W) place class of every cell (space_ti.anatomy.PLACES), computed once per scene."""
+        from space_ti.anatomy import place_classes
+
+        if self._places is None:
+            self._places = place_classes(self.scene.plan.occ, self.scene.plan.cell, self.start_xy, self.config)
+        return self._places
+
     def coverage(self, env: int = 0) -> float:
         return int(self.state.covered.to_numpy()[env]) / self.layout.reach_cells
 
@@ -240,7 +254,10 @@ class Simulation:
 
     # ---------------------------------------------------------------------------------------------- metrics
     def metrics(self, env: int = 0) -> dict:
-        """Metrics of one environment, all in ticks and SI units, derived from the per-tick curves."""
+        """Metrics of one environment, all in ticks and SI units, derived from the per-tick curves; `anatomy`
+        splits the counted contacts by place, encounter and phase of the run (space_ti/anatomy.py)."""
+        from space_ti.anatomy import encounter_split, when_split, where_split
+
         st, cfg = self.state, self.config
         last = self.tick_of(env)
         cover = st.cover_curve.to_numpy()[env, : last + 1].astype(np.int64)
@@ -251,7 +268,8 @@ class Simulation:
         lo = min(cfg.startup_ticks, end)
         counted = end - lo
         n = st.robot_count
-        pairs = int(st.contact_curve.to_numpy()[env, lo + 1: end + 1].astype(np.int64).sum())
+        counted_curve = st.contact_curve.to_numpy()[env, lo + 1: end + 1].astype(np.int64)
+        pairs = int(counted_curve.sum())
         walls = int(st.wall_curve.to_numpy()[env, lo + 1: end + 1].astype(np.int64).sum())
         path = float(st.path_curve.to_numpy()[env, 1: end + 1].astype(np.float64).sum())
         area = float(cover[end]) * self.scene.plan.cell ** 2
@@ -269,6 +287,9 @@ class Simulation:
             "path_length": path,
             "path_per_area": path / area if area > 0 else float("nan"),
             "coverage_curve": [round(float(x), 6) for x in frac[: end + 1]],
+            "anatomy": {"where": where_split(self.contact_heat(env), self.place_classes()),
+                        "encounter": encounter_split(st.encounters.to_numpy()[env]),
+                        "when": when_split(counted_curve)},
         }
 
     def all_metrics(self) -> list[dict]:
