@@ -54,11 +54,11 @@ def _runs(free: np.ndarray) -> np.ndarray:
     return np.where(free, lengths[np.maximum(run - 1, 0)] if lengths.size else 0, 0)
 
 
-def free_width(free: np.ndarray, cell: float) -> np.ndarray:
-    """(H, W) free width in metres at every cell: the shorter of the free runs through it along its row and
-    its column. A room's corner is as wide as the room, a doorway as wide as its gap (floorplans are drawn
-    along the axes; a diagonal run would make every corner narrow)."""
-    return np.minimum(_runs(free), _runs(free.T).T) * cell
+def free_runs(free: np.ndarray, cell: float) -> tuple[np.ndarray, np.ndarray]:
+    """(H, W) lengths in metres of the free runs through every cell along its row and along its column. The
+    shorter is the free width there: a room's corner is as wide as the room, a doorway as wide as its gap.
+    Floorplans are drawn along the axes; a diagonal run would make every corner narrow."""
+    return _runs(free) * cell, _runs(free.T).T * cell
 
 
 def _disk(diameter_cells: float) -> np.ndarray:
@@ -70,59 +70,53 @@ def _disk(diameter_cells: float) -> np.ndarray:
     return cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (k, k))
 
 
-def _long_side(component: np.ndarray) -> float:
-    """Longer side, in cells, of the smallest rotated rectangle around a component's cells."""
-    import cv2
-
-    ys, xs = np.nonzero(component)
-    (_, _), (w, h), _ = cv2.minAreaRect(np.stack([xs, ys], axis=1).astype(np.float32))
-    return max(w, h) + 1.0
-
-
 def _classify_stretches(mask: np.ndarray, classes: np.ndarray, long_cells: float, short_class: int) -> None:
-    """Every 8-connected component of `mask`: a corridor if it is at least `long_cells` long, else
-    `short_class` (which may be ROOM, to leave it as it is)."""
+    """Every 8-connected component of `mask`: a corridor if its bounding box is at least `long_cells` long
+    (integer sizes, so the class never depends on float rounding), else `short_class` (ROOM leaves it as is)."""
     import cv2
 
     n, labels, stats, _ = cv2.connectedComponentsWithStats(mask.astype(np.uint8), connectivity=8)
     for k in range(1, n):
         x, y, w, h = stats[k, :4]
         crop = (slice(y, y + h), slice(x, x + w))
-        comp = labels[crop] == k
-        classes[crop][comp] = CORRIDOR if _long_side(comp) >= long_cells else short_class
+        classes[crop][labels[crop] == k] = CORRIDOR if max(w, h) >= long_cells else short_class
 
 
 def place_classes(occ: np.ndarray, cell: float, start_xy: np.ndarray, cfg: SimConfig) -> np.ndarray:
     """(H, W) uint8 place class (`PLACES`) of every cell of a scene, walls included (they take the class of
     the nearest free cell, since a pair's midpoint can fall into a wall's cell at a corner).
 
-    A stretch of free space narrower than `corridor_width` (`free_width`) and at least `corridor_length`
+    A stretch of free space narrower than `corridor_width` (`free_runs`) and at least `corridor_length`
     long is a *corridor*; a shorter stretch narrower than `narrow_width` is a *narrow* passage, or doorway,
-    and so are the room cells within half that width of it, its approaches; the rest is *room*. Cells within `start_radius` of a start-lattice point are the *start* area, whatever else they are.
+    and so are the room cells within half that width of it, its approaches; the rest is *room*. Cells
+    within `start_radius` of a start-lattice point are the *start* area, whatever else they are. Distances
+    are scipy's exact Euclidean transform (OpenCV's can differ in the last bit between processes).
     """
     import cv2
     from scipy import ndimage
 
     free = occ == 0
-    width = free_width(free, cell)
+    along_row, along_column = free_runs(free, cell)
+    width = np.minimum(along_row, along_column)
+    # A stretch is narrow across one direction: a side door of a corridor is narrow along the corridor,
+    # the corridor across it, so telling the two apart keeps the door from joining the corridor's stretch.
+    directions = (along_row <= along_column, along_row > along_column)
     long_cells = cfg.corridor_length / cell
     classes = np.full(occ.shape, ROOM, np.uint8)
-    _classify_stretches(free & (width < cfg.corridor_width), classes, long_cells, ROOM)
-    # In front of a side door a corridor's cells are wide both ways (the run goes through the door); a
-    # closing by a disk that passes no doorway gives such gaps back to the corridor.
+    # In front of a side door a corridor's cells are wide both ways (one run goes through the door): a
+    # closing by a disk that passes no doorway bridges such gaps before a stretch's length is taken.
     disk = _disk(cfg.narrow_width / cell)
-    closed = cv2.morphologyEx((classes == CORRIDOR).astype(np.uint8), cv2.MORPH_CLOSE, disk).astype(bool)
-    classes[free & closed] = CORRIDOR
-    # A doorway off a corridor joins the corridor's stretch; it is a doorway all the same.
-    _classify_stretches(free & (width < cfg.narrow_width), classes, long_cells, NARROW)
-    to_narrow = cv2.distanceTransform((classes != NARROW).astype(np.uint8), cv2.DIST_L2, cv2.DIST_MASK_PRECISE)
-    classes[free & (classes == ROOM) & (to_narrow * cell <= cfg.narrow_width / 2)] = NARROW
-    lattice = np.ones(occ.shape, np.uint8)
+    for limit, short_class in ((cfg.corridor_width, ROOM), (cfg.narrow_width, NARROW)):
+        for across in directions:
+            stretch = cv2.morphologyEx((free & across & (width < limit)).astype(np.uint8), cv2.MORPH_CLOSE, disk)
+            _classify_stretches(free & stretch.astype(bool), classes, long_cells, short_class)
+    to_narrow = ndimage.distance_transform_edt(classes != NARROW)
+    classes[free & (classes == ROOM) & (to_narrow <= cfg.narrow_width / 2 / cell)] = NARROW
+    off_lattice = np.ones(occ.shape, bool)
     iy = np.clip((start_xy[:, 1] / cell).astype(int), 0, occ.shape[0] - 1)
     ix = np.clip((start_xy[:, 0] / cell).astype(int), 0, occ.shape[1] - 1)
-    lattice[iy, ix] = 0
-    near_start = cv2.distanceTransform(lattice, cv2.DIST_L2, cv2.DIST_MASK_PRECISE) * cell <= cfg.start_radius
-    classes[free & near_start] = START
+    off_lattice[iy, ix] = False
+    classes[free & (ndimage.distance_transform_edt(off_lattice) <= cfg.start_radius / cell)] = START
     if free.any() and not free.all():
         nearest = ndimage.distance_transform_edt(~free, return_distances=False, return_indices=True)
         classes = classes[nearest[0], nearest[1]]

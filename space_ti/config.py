@@ -75,8 +75,8 @@ class SimConfig:
     # Contact anatomy: where a contact happened (space_ti/anatomy.py). They classify cells after a run and
     # change no simulation result.
     narrow_width: float = _p(1.35, "m", 0.0, 20.0, lo_open=True,
-                             doc="anatomy: free width below which a stretch joining two places is a doorway or "
-                                 "narrow passage (1.5 door widths)")
+                             doc="anatomy: free width below which a stretch shorter than corridor_length is a "
+                                 "doorway or narrow passage (1.5 door widths)")
     corridor_width: float = _p(2.5, "m", 0.0, 20.0, lo_open=True,
                                doc="anatomy: free width below which a long stretch is a corridor")
     corridor_length: float = _p(4.0, "m", 0.0, 1000.0, lo_open=True,
