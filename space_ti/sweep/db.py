@@ -15,12 +15,16 @@ from pathlib import Path
 
 import numpy as np
 
+from space_ti.anatomy import columns as anatomy_columns
+from space_ti.anatomy import flatten
 from space_ti.errors import SpaceError
 
-SCHEMA_VERSION = 2
+SCHEMA_VERSION = 3
 
 METRIC_COLUMNS = ("t_cov", "censored", "ticks", "coverage", "contact_rate", "wall_contact_rate", "contacts",
                   "wall_contacts", "path_length", "path_per_area")
+# The split of `contacts` by place, encounter and phase (space_ti/anatomy.py): where_start, ..., when_last.
+ANATOMY_COLUMNS = tuple(anatomy_columns())
 
 _SCHEMA = f"""
 CREATE TABLE IF NOT EXISTS runs (
@@ -41,16 +45,24 @@ CREATE TABLE IF NOT EXISTS runs (
     t_cov INTEGER, censored INTEGER, ticks INTEGER, coverage REAL, contact_rate REAL, wall_contact_rate REAL,
     contacts INTEGER, wall_contacts INTEGER, path_length REAL, path_per_area REAL,
     coverage_curve BLOB,
+    {", ".join(f"{c} INTEGER" for c in ANATOMY_COLUMNS)}, contact_heat BLOB,
     batch_size INTEGER, setup_seconds REAL, run_seconds REAL, robot_ticks INTEGER,
     versions TEXT, finished_at TEXT NOT NULL DEFAULT (strftime('%Y-%m-%dT%H:%M:%fZ', 'now'))
 );
 CREATE INDEX IF NOT EXISTS runs_group ON runs (dataset, robots, method);
+CREATE TABLE IF NOT EXISTS scenes (
+    scene_hash TEXT PRIMARY KEY NOT NULL,
+    map TEXT NOT NULL,
+    cell REAL NOT NULL,
+    occ BLOB NOT NULL,
+    places BLOB NOT NULL
+);
 PRAGMA user_version = {SCHEMA_VERSION};
 """
 
 _COLUMNS = ("key", "status", "error", "sweep", "dataset", "map", "map_spec", "map_hash", "map_scale", "scene_hash",
-            "method", "robots", "seed", "config") + METRIC_COLUMNS + ("coverage_curve", "batch_size", "setup_seconds", "run_seconds",
-                                                  "robot_ticks", "versions")
+            "method", "robots", "seed", "config") + METRIC_COLUMNS + ("coverage_curve",) + ANATOMY_COLUMNS + (
+            "contact_heat", "batch_size", "setup_seconds", "run_seconds", "robot_ticks", "versions")
 
 # A failed run may be replaced by a later attempt; a finished one never is.
 _UPSERT = (f"INSERT INTO runs ({', '.join(_COLUMNS)}) VALUES ({', '.join('?' * len(_COLUMNS))}) "
@@ -60,6 +72,19 @@ _UPSERT = (f"INSERT INTO runs ({', '.join(_COLUMNS)}) VALUES ({', '.join('?' * l
 
 def encode_curve(curve) -> bytes:
     return zlib.compress(np.asarray(curve, dtype="<f4").tobytes(), 6)
+
+
+def encode_grid(grid: np.ndarray) -> bytes:
+    """A non-negative integer (H, W) grid, compressed: its shape, then uint32 cells. A heat map is mostly
+    zeros, so a run's costs a few kilobytes."""
+    grid = np.asarray(grid)
+    return zlib.compress(np.array(grid.shape, "<u4").tobytes() + grid.astype("<u4").tobytes(), 6)
+
+
+def decode_grid(blob: bytes) -> np.ndarray:
+    raw = zlib.decompress(blob)
+    H, W = np.frombuffer(raw[:8], "<u4")
+    return np.frombuffer(raw[8:], "<u4").reshape(int(H), int(W)).astype(np.int64)
 
 
 def _pid_alive(pid: int) -> bool:
@@ -121,7 +146,7 @@ class Store:
             raise SpaceError(f"{self.path}: not a results database ({exc})") from None
         except OSError as exc:
             raise SpaceError(f"{self.path}: cannot create the results database ({exc.strerror})") from None
-        foreign = (tables and "runs" not in tables) or version not in (0, 1, SCHEMA_VERSION)
+        foreign = (tables and "runs" not in tables) or version not in (0, 1, 2, SCHEMA_VERSION)
         if foreign or (not tables and not create):
             raise SpaceError(f"{self.path}: not a space-ti results database")
         if create:
@@ -132,6 +157,12 @@ class Store:
                 # a sweep reruns them rather than reusing them.
                 self.conn.execute("ALTER TABLE runs ADD COLUMN map_scale REAL")
                 self.conn.execute("ALTER TABLE runs ADD COLUMN scene_hash TEXT")
+            if version in (1, 2):
+                # Older rows have no contact anatomy (NULL: the report leaves them out of its split); their
+                # keys predate the kernels that count it, so a sweep reruns them.
+                for column in ANATOMY_COLUMNS:
+                    self.conn.execute(f"ALTER TABLE runs ADD COLUMN {column} INTEGER")
+                self.conn.execute("ALTER TABLE runs ADD COLUMN contact_heat BLOB")
             self.conn.executescript(_SCHEMA)
         self.conn.row_factory = sqlite3.Row
 
@@ -157,6 +188,16 @@ class Store:
         except BaseException:
             self.conn.execute("ROLLBACK")
             raise
+
+    def put_scene(self, scene: dict) -> None:
+        """The floorplan and place classes of a scene, once: what the report draws heat maps over."""
+        self.conn.execute("INSERT OR IGNORE INTO scenes (scene_hash, map, cell, occ, places) VALUES (?, ?, ?, ?, ?)",
+                          (scene["scene_hash"], scene["map"], scene["cell"], scene["occ"], scene["places"]))
+
+    def scenes(self) -> dict[str, dict]:
+        """Every stored scene by its hash, grids decoded."""
+        return {r[0]: {"map": r[1], "cell": r[2], "occ": decode_grid(r[3]), "places": decode_grid(r[4])}
+                for r in self.conn.execute("SELECT scene_hash, map, cell, occ, places FROM scenes")}
 
     def rows(self, status: str | None = "ok") -> list[dict]:
         sql = "SELECT * FROM runs" + (" WHERE status = ?" if status else "") + " ORDER BY dataset, robots, method, map, seed"
@@ -184,4 +225,7 @@ def result_row(task: dict, sweep: str, result: dict, versions: dict) -> dict:
             value = metrics[c]
             row[c] = int(value) if isinstance(value, bool) else value
         row["coverage_curve"] = encode_curve(metrics["coverage_curve"])
+        if "anatomy" in metrics:
+            row.update(flatten(metrics["anatomy"]))
+    row["contact_heat"] = result.get("contact_heat")
     return row

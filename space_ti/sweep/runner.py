@@ -88,6 +88,8 @@ def _store_result(store: Store, task: Task, sweep: str, out: dict, stats: SweepS
     if out.get("new_state"):
         stats.states_built += 1
         stats.built_setup_seconds += setup
+    if out.get("scene"):
+        store.put_scene(out["scene"])
     for result in out["results"]:
         store.put(result_row(doc, sweep, result, out["versions"]))
         if result["status"] == "ok":

@@ -66,6 +66,7 @@ def run_task(task: dict) -> dict:
         from space_ti.provenance import scene_hash
         from space_ti.scenes import Scene, make_plan
         from space_ti.simulation import Simulation
+        from space_ti.sweep.db import encode_grid
 
         config = SimConfig.from_dict(task["config"], "task")
         proc = int(task["map_spec"].split(":", 1)[1]) if task["map_path"] is None else None
@@ -83,6 +84,9 @@ def run_task(task: dict) -> dict:
         try:
             sim.run()
             metrics = sim.all_metrics()
+            heat = [encode_grid(sim.contact_heat(b)) for b in range(sim.envs)]
+            scene = {"scene_hash": task["scene_hash"], "map": task["map_name"], "cell": plan.cell,
+                     "occ": encode_grid(plan.occ), "places": encode_grid(sim.place_classes())}
         finally:
             sim.close()
         t2 = time.perf_counter()
@@ -94,7 +98,8 @@ def run_task(task: dict) -> dict:
                    for key, seed in task["runs"]]
         return {"results": results, "versions": versions(), "wall_seconds": time.perf_counter() - t0}
     results = []
-    for (key, seed), m in zip(task["runs"], metrics):
-        results.append({"key": key, "seed": seed, "status": "ok", "metrics": m, "setup_seconds": t1 - t0,
-                        "run_seconds": t2 - t1, "robot_ticks": int(m["ticks"]) * task["robots"]})
-    return {"results": results, "versions": versions(), "wall_seconds": t2 - t0, "new_state": new_state}
+    for (key, seed), m, h in zip(task["runs"], metrics, heat):
+        results.append({"key": key, "seed": seed, "status": "ok", "metrics": m, "contact_heat": h,
+                        "setup_seconds": t1 - t0, "run_seconds": t2 - t1, "robot_ticks": int(m["ticks"]) * task["robots"]})
+    return {"results": results, "scene": scene, "versions": versions(), "wall_seconds": t2 - t0,
+            "new_state": new_state}
