@@ -1,4 +1,5 @@
-"""`space-ti report`: Table I (Markdown, LaTeX, CSV), Fig. 1 (PNG, PDF) and their numbers (JSON)."""
+"""`space-ti report`: Table I and the contact anatomy (Markdown, LaTeX, CSV), Fig. 1 (PNG, PDF), the contact
+heat maps (PNG) and their numbers (JSON)."""
 
 from __future__ import annotations
 
@@ -8,7 +9,7 @@ from space_ti.errors import SpaceError
 
 
 def register(sub) -> None:
-    p = sub.add_parser("report", help="Table I and Fig. 1 from a sweep's results database")
+    p = sub.add_parser("report", help="Table I, Fig. 1 and the contact anatomy from a sweep's results database")
     p.add_argument("db", metavar="results.sqlite", help="database written by `space-ti sweep`")
     p.add_argument("-o", "--out", default="report", metavar="DIR", help="output folder (default ./report)")
     p.set_defaults(func=main)
@@ -24,11 +25,12 @@ def report(db: str, out: str) -> dict[str, Path]:
         raise SpaceError(f"{out_dir}: exists and is not a folder")
     with Store(db, create=False) as store:
         rows = store.rows("ok")
+        scenes = store.scenes()
         failed = store.count("failed")
     if not rows:
         raise SpaceError(f"{db}: holds no finished runs to report")
     out_dir.mkdir(parents=True, exist_ok=True)
-    paths, claims = write_report(rows, out_dir)
+    paths, claims = write_report(rows, out_dir, scenes)
     note = f" ({failed} failed runs left out; `space-ti sweep ... --retry-failed` reruns them)" if failed else ""
     print(f"report of {len(rows)} runs{note}:")
     for path in paths.values():

@@ -25,7 +25,8 @@ METHOD_ORDER = ("frontier", "mmpf", "alloc", "lane", "space", "random")
 LABELS = {"frontier": "Front.", "mmpf": "MMPF", "alloc": "MinP", "lane": "Lane", "space": "SPACE",
           "random": "Random"}
 BASELINE, OURS = "frontier", "space"
-OUTPUTS = ("table1.md", "table1.tex", "table1.csv", "results.json", "fig1.png", "fig1.pdf")
+OUTPUTS = ("table1.md", "table1.tex", "table1.csv", "anatomy.md", "anatomy.tex", "anatomy.csv", "results.json",
+           "fig1.png", "fig1.pdf")
 
 
 def _method_order(methods) -> list[str]:
@@ -304,13 +305,21 @@ def fig1(doc: dict):
     return fig
 
 
-def write_report(rows: list[dict], out_dir: Path) -> tuple[dict[str, Path], list[Claim]]:
-    """Every output file, and the paper's claims checked on the same numbers (also in the JSON and Markdown)."""
+def write_report(rows: list[dict], out_dir: Path, scenes: dict | None = None) -> tuple[dict[str, Path], list[Claim]]:
+    """Every output file, and the paper's claims checked on the same numbers (also in the JSON and Markdown).
+    `scenes` (`Store.scenes()`) are the floorplans the contact heat maps are drawn over; without them there
+    are none."""
+    from space_ti.sweep import anatomy_report
+
     doc = build(rows)
     doc["notes"] = _notes()
     claims = check_claims(doc)
     doc["claims"] = [c.as_dict() for c in claims]
+    doc["anatomy"] = anatomy_report.build(rows, _method_order)
     paths = {name: out_dir / name for name in OUTPUTS}
+    for path in anatomy_report.write_heat_maps(doc["anatomy"], rows, scenes or {}, LABELS, _method_order, out_dir):
+        paths[path.name] = path
+    anatomy_report.write_tables(doc["anatomy"], LABELS, _tex_escape, paths)
     for name, text in (("table1.md", markdown(doc)), ("table1.tex", latex(doc))):
         with atomic_path(paths[name]) as tmp:
             tmp.write_text(text, encoding="utf-8")
