@@ -44,26 +44,32 @@ def encounter(st: ti.template(), b: ti.i32, i: ti.i32, j: ti.i32) -> ti.i32:
     return kind
 
 
+# What `count_contact` and `dissect_contact` read (robot i's position, the contact distance) and count.
+Contacts = ti.types.struct(p=ti.math.vec2, contact=ti.f32, pairs=ti.i32)
+
+
 @ti.func
-def dissect_contact(st: ti.template(), b: ti.i32, i: ti.i32, j: ti.i32):
-    """One counted contact into the heat map at the pair's midpoint and into its encounter's counter; integer
-    adds, so the totals do not depend on the order of the pairs."""
-    c = cell_of(st, 0.5 * (st.pos[b, i] + st.pos[b, j]))
-    st.heat[b, c] += 1
-    st.encounters[b, encounter(st, b, i, j)] += 1
-
-
-# What `count_contact` reads (robot i's position, the contact distance, whether this tick's contacts count
-# for the run's metrics) and counts.
-Contacts = ti.types.struct(p=ti.math.vec2, contact=ti.f32, counted=ti.i32, pairs=ti.i32)
+def in_contact(st: ti.template(), b: ti.i32, i: ti.i32, j: ti.i32, c: ti.template()) -> ti.i32:
+    """Whether i and a later robot j are in contact: the one test both the count and the anatomy use, so the
+    splits add up to the count."""
+    touching = 0
+    if j > i and (st.pos[b, j] - c.p).norm() < c.contact:
+        touching = 1
+    return touching
 
 
 @ti.func
 def count_contact(st: ti.template(), b: ti.i32, i: ti.i32, j: ti.i32, c: ti.template()):
-    if j > i and (st.pos[b, j] - c.p).norm() < c.contact:
-        c.pairs += 1
-        if c.counted:
-            dissect_contact(st, b, i, j)
+    c.pairs += in_contact(st, b, i, j, c)
+
+
+@ti.func
+def dissect_contact(st: ti.template(), b: ti.i32, i: ti.i32, j: ti.i32, c: ti.template()):
+    """A contact into the heat map at the pair's midpoint and into its encounter's counter; integer adds, so
+    the totals do not depend on the order of the pairs."""
+    if in_contact(st, b, i, j, c) == 1:
+        st.heat[b, cell_of(st, 0.5 * (st.pos[b, i] + st.pos[b, j]))] += 1
+        st.encounters[b, encounter(st, b, i, j)] += 1
 
 
 @ti.func
@@ -86,7 +92,7 @@ def measure(st: ti.template(), b: ti.i32, t: ti.i32):
         st.vel[b, i] = (st.pos[b, i] - st.prev[b, i]) / st.consts[C.tick]
     radius = st.consts[C.robot_radius]
     contact = 2.0 * radius + st.consts[C.contact_clearance]
-    c = Contacts(p=ti.math.vec2(0.0, 0.0), contact=contact, counted=counts_contacts(st, b, t), pairs=0)
+    c = Contacts(p=ti.math.vec2(0.0, 0.0), contact=contact, pairs=0)
     walls = 0
     path = 0.0
     for i in range(st.dims[D_ROBOTS]):
@@ -94,6 +100,12 @@ def measure(st: ti.template(), b: ti.i32, t: ti.i32):
         for_each_neighbour(st, b, i, c.p, contact, count_contact, c)
         walls += near_wall(st, b, i, radius + st.consts[C.contact_clearance])
         path += st.vel[b, i].norm() * st.consts[C.tick]
+    # The anatomy in a second pass, run only on a counted tick with contacts: its stores inside the counting
+    # loop, which runs every tick, made every tick slower (docs/performance.md).
+    if c.pairs > 0 and counts_contacts(st, b, t) == 1:
+        for i in range(st.dims[D_ROBOTS]):
+            c.p = st.pos[b, i]
+            for_each_neighbour(st, b, i, c.p, contact, dissect_contact, c)
     st.contact_curve[b, t] = c.pairs
     st.wall_curve[b, t] = walls
     st.path_curve[b, t] = path
