@@ -17,6 +17,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from space_ti.anatomy import ALIGNED_COS, CROSSING, ENCOUNTERS, FOLLOWING, HEAD_ON, JAM, JAM_SPEED_FRACTION
 from space_ti.kernels.physics import SETTLED
 from space_ti.kernels.state import COLLISION_SWEEPS, FAR, FREE, OBSTACLE, PROX_RAYS, UNKNOWN
 
@@ -386,13 +387,29 @@ def resolve_collisions(s: RefState) -> None:
 
 
 # ---------------------------------------------------------------------------------------------- metrics
+def contact_anatomy(s: RefState, i: np.ndarray, j: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Of contact pairs (i, j): the counts per encounter (space_ti.anatomy.ENCOUNTERS) and the map cell of
+    every pair's midpoint, in increasing order."""
+    slow = np.linalg.norm(s.vel, axis=-1) < f32(JAM_SPEED_FRACTION) * f32(s.params["wheel_speed"])
+    aligned = np.cos(s.theta[i] - s.theta[j])
+    kind = np.where(aligned < -f32(ALIGNED_COS), HEAD_ON, np.where(aligned > f32(ALIGNED_COS), FOLLOWING, CROSSING))
+    kind = np.where(slow[i] & slow[j], JAM, kind)
+    mid = (f32(0.5) * (s.pos[i] + s.pos[j])).astype(f32)
+    inv = f32(1.0) / f32(s.cell)
+    cx = np.clip(np.floor(mid[:, 0] * inv).astype(int), 0, s.width - 1)
+    cy = np.clip(np.floor(mid[:, 1] * inv).astype(int), 0, s.height - 1)
+    return np.bincount(kind, minlength=len(ENCOUNTERS)), np.sort(cy * s.width + cx)
+
+
 def measure(s: RefState) -> dict:
-    """This tick's velocities (displacement since `drive`), contacts (pairs closer than 2r + clearance),
-    robots near a wall, path and coverage."""
+    """This tick's velocities (displacement since `drive`), contacts (pairs closer than 2r + clearance) and
+    their anatomy (were they counted), robots near a wall, path and coverage."""
     s.vel = ((s.pos - s.prev) / f32(s.dt)).astype(f32)
     contact = 2 * s.radius + s.clearance
     d = np.linalg.norm(s.pos[None, :, :] - s.pos[:, None, :], axis=-1)
-    pairs = int(np.triu(d < contact, k=1).sum())
+    i, j = np.nonzero(np.triu(d < contact, k=1))
+    pairs = int(i.size)
+    encounters, contact_cells = contact_anatomy(s, i, j)
     reach = s.radius + s.clearance
     span = math.ceil(reach / s.cell)
     walls = 0
@@ -408,7 +425,8 @@ def measure(s: RefState) -> dict:
                     hit |= math.hypot(x - qx, y - qy) < reach
         walls += hit
     path = float(np.linalg.norm(s.vel, axis=-1).sum() * s.dt)
-    return {"contacts": pairs, "wall_contacts": walls, "path": path, "covered": s.covered}
+    return {"contacts": pairs, "encounters": encounters, "contact_cells": contact_cells, "wall_contacts": walls,
+            "path": path, "covered": s.covered}
 
 
 # ---------------------------------------------------------------------------------------------- the tick

@@ -16,7 +16,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from space_ti.anatomy import CORRIDOR, KINDS, NARROW, PLACES, ROOM, START, place_classes, when_split
+from space_ti.anatomy import CORRIDOR, ENCOUNTERS, KINDS, NARROW, PLACES, ROOM, START, place_classes, when_split
 from space_ti.config import SimConfig
 from space_ti.scenes import Scene, make_plan
 from space_ti.simulation import Simulation
@@ -100,6 +100,27 @@ def test_splits_do_not_depend_on_threads_or_batch_slots():
                           capture_output=True, text=True, timeout=600)
     assert proc.returncode == 0, proc.stderr[-3000:]
     assert json.loads(proc.stdout.strip().splitlines()[-1]) == batched
+
+
+def test_a_crowded_tick_is_dissected_as_the_numpy_reference_does():
+    """The start lattice squeezed to 75 % around its centre: dozens of contact pairs of every kind in one tick,
+    counted (no start-up window) into the heat map and encounter counters exactly as space_ti.reference does."""
+    from space_ti import reference as R
+    from space_ti.maps import procedural_map
+
+    plan = procedural_map(seed=2, width=12.0, height=9.0, rooms=4)
+    sim = Simulation(Scene(plan, "space", 40), SimConfig(startup_window=0.0), seed=3, stop_at_target=False)
+    pos = sim.positions().astype(np.float64)
+    centre = pos.mean(axis=0)
+    sim.set_poses((centre + 0.75 * (pos - centre)).astype(np.float32), sim.headings())
+    sim.step(1)
+    ref = R.measure(R.from_simulation(sim))
+    heat = sim.contact_heat().reshape(-1)
+    assert ref["contacts"] == sim.metrics()["contacts"] > 20
+    assert sum(ref["encounters"] > 0) >= 2, "one kind of encounter only: little was tested"
+    assert sim.metrics()["anatomy"]["encounter"] == dict(zip(ENCOUNTERS, ref["encounters"].tolist()))
+    np.testing.assert_array_equal(np.repeat(np.nonzero(heat)[0], heat[heat > 0]), ref["contact_cells"])
+    sim.close()
 
 
 def test_place_classes_of_a_drawn_floorplan():
