@@ -75,8 +75,8 @@ def encode_curve(curve) -> bytes:
 
 
 def encode_grid(grid: np.ndarray) -> bytes:
-    """A non-negative integer (H, W) grid, compressed: its shape, then uint32 cells. A heat map is mostly
-    zeros, so a run's costs a few kilobytes."""
+    """A non-negative integer (H, W) grid, compressed: its shape, then uint32 cells (a heat map is mostly
+    zeros and compresses well)."""
     grid = np.asarray(grid)
     return zlib.compress(np.array(grid.shape, "<u4").tobytes() + grid.astype("<u4").tobytes(), 6)
 
