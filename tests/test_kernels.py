@@ -41,7 +41,8 @@ def make_state(occ, robots=N, disk_radius=12.0, bucket=0.25):
     st = S.SwarmState(1, robots, occ.size, free.size, disk, 8)
     st.load_scene(occ, 1 - occ, 1 - occ, free, disk, cols, robots)
     st.consts.from_numpy(S.C.pack({**CONFIG.to_dict(), "bucket": bucket,
-                                   "field_period_ticks": CONFIG.field_period_ticks, "target_cells": 0,
+                                   "field_period_ticks": CONFIG.field_period_ticks,
+                                   "startup_ticks": CONFIG.startup_ticks, "target_cells": 0,
                                    "stop_at_target": 0.0}))
     return st
 
