@@ -77,7 +77,7 @@ def test_new_database_appears_with_its_schema_and_stale_partials_go(tmp_path):
         assert store.count() == 0
     con = sqlite3.connect(target)
     try:
-        assert {r[0] for r in con.execute("SELECT name FROM sqlite_master WHERE type = 'table'")} == {"runs"}
+        assert {r[0] for r in con.execute("SELECT name FROM sqlite_master WHERE type = 'table'")} == {"runs", "scenes"}
     finally:
         con.close()
     assert sorted(p.name for p in tmp_path.iterdir() if not p.name.endswith(("-wal", "-shm"))) == ["runs.sqlite"]

@@ -367,8 +367,10 @@ def test_a_worker_refuses_a_task_whose_scene_changed_since_planning(tmp_path):
     (task,) = expand(preset, MAPS)
     stale = dict(task.to_dict(), scene_hash="0" * 64)
     # A worker process of its own: run_task initialises Taichi with one thread, which this process may not have.
+    # The heat map is bytes, which JSON does not carry; the test needs only status and error.
     code = ("import json, sys; from space_ti.sweep.worker import run_task; "
-            "print(json.dumps([run_task(t)['results'][0] for t in json.load(sys.stdin)]))")
+            "print(json.dumps([{k: v for k, v in run_task(t)['results'][0].items() if k != 'contact_heat'} "
+            "for t in json.load(sys.stdin)]))")
     res = subprocess.run([sys.executable, "-c", code], input=json.dumps([stale, task.to_dict()]), capture_output=True,
                          text=True, timeout=900)
     assert res.returncode == 0, res.stderr
