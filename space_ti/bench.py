@@ -1,6 +1,6 @@
 """The benchmark: throughput, per-stage times, the NumPy ratio, batching, start-up, memory, the paper
-sweep projected from a sample of it (`bench_sweep`), and the live window's frame rate (`bench_live`),
-against the performance targets (`bench_targets`).
+sweep projected from a sample of it (`bench_sweep`), one calibration trial (`bench_calib`), and the live
+window's frame rate (`bench_live`), against the performance targets (`bench_targets`).
 
 Every measurement runs in its own subprocess (`python -m space_ti.bench SPEC`), because Taichi's thread
 count is fixed per process and a process's peak memory (ru_maxrss) only grows. The setting is fixed here,
@@ -18,6 +18,7 @@ import sys
 import tempfile
 import time
 
+from space_ti.bench_calib import calibration_trial, format_trial
 from space_ti.bench_sweep import format_sweep, sweep_projection
 from space_ti.bench_targets import targets
 from space_ti.paths import maps_dir
@@ -231,6 +232,9 @@ def suite(quick: bool, log=print) -> dict:
     log("sweep: a sample of the paper sweep run by `run_sweep` with 2 workers, and the full sweep projected")
     res["sweep"] = sweep_projection(quick, MAPS_DIR)
     log("  " + format_sweep(res["sweep"]))
+    log("calibration: one trial of `space-ti calibrate` (the defaults on its training sample), 2 workers")
+    res["calibration_trial"] = calibration_trial(quick, MAPS_DIR)
+    log("  " + format_trial(res["calibration_trial"]))
     from space_ti import bench_live
 
     log("live window: frames per second of LiveApp with a fixed script under Xvfb (KTH)")

@@ -17,7 +17,8 @@ os.environ.setdefault("ENABLE_TAICHI_HEADER_PRINT", "0")
 
 from space_ti.errors import SpaceError  # noqa: E402
 
-COMMANDS = ["run", "maps", "methods", "params", "sweep", "report", "reproduce", "figure", "video", "live", "bench"]
+COMMANDS = ["run", "maps", "methods", "params", "sweep", "report", "reproduce", "sensitivity",
+            "calibrate", "claims_map", "figure", "video", "live", "bench"]
 
 
 class Parser(argparse.ArgumentParser):

@@ -197,13 +197,16 @@ def read_toml(path: str | Path) -> dict[str, Any]:
         raise SpaceError(f"{path}: invalid TOML ({exc})") from None
 
 
+def file_overrides(path: str | Path) -> dict[str, Any]:
+    """A TOML file's ``[sim]`` table (or its top level), its keys checked."""
+    raw = read_toml(path)
+    data = dict(raw.get("sim", raw))
+    SimConfig.from_dict(data, str(path))
+    return data
+
+
 def load_config(path: str | Path | None = None, overrides: dict[str, float] | None = None) -> SimConfig:
     """Defaults, then a TOML file's ``[sim]`` table (or its top level), then command-line overrides."""
-    data: dict[str, Any] = {}
-    origin = "configuration"
-    if path is not None:
-        raw = read_toml(path)
-        origin = str(path)
-        data = dict(raw.get("sim", raw))
+    data: dict[str, Any] = file_overrides(path) if path is not None else {}
     data.update(overrides or {})
-    return SimConfig.from_dict(data, origin)
+    return SimConfig.from_dict(data, "configuration" if path is None else str(path))

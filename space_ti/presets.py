@@ -1,4 +1,5 @@
-"""The one registry of the TOML presets in `scenes/`: sweep presets, and figure scenes (a `[figure]` table).
+"""The one registry of the TOML presets in `scenes/`: sweep presets, figure scenes (a `[figure]` table) and
+parameter files (a `[sim]` table alone).
 
 Found without importing `space_ti.scenes`, which pulls in Taichi, so listing them keeps `--help` fast.
 """
@@ -18,15 +19,23 @@ def preset_dir() -> Path:
     return Path(next(iter(importlib.util.find_spec("space_ti.scenes").submodule_search_locations)))
 
 
+def kind_of(raw: dict) -> str:
+    """"figure" (a [figure] table), "config" (parameters only, such as the calibrated.toml that
+    `space-ti calibrate` writes: a [sim] table and no maps) or "sweep"."""
+    if "figure" in raw:
+        return "figure"
+    return "config" if "sim" in raw and "maps" not in raw else "sweep"
+
+
 def presets(kind: str) -> dict[str, Path]:
-    """{name: path} of the presets of one kind, "sweep" or "figure". A file that does not parse counts as
-    a sweep preset, so that loading it by name reports what is wrong with it."""
+    """{name: path} of the presets of one kind, "sweep", "figure" or "config". A file that does not parse
+    counts as a sweep preset, so that loading it by name reports what is wrong with it."""
     out = {}
     for path in sorted(preset_dir().glob("*.toml")):
         try:
-            figure = "figure" in read_toml(path)
+            found = kind_of(read_toml(path))
         except SpaceError:
-            figure = False
-        if figure == (kind == "figure"):
+            found = "sweep"
+        if found == kind:
             out[path.stem] = path
     return out

@@ -20,11 +20,12 @@ def first_commands() -> list[str]:
 
 def test_readme_opens_with_install_and_run_then_the_test_command_ci_runs():
     install, tests = first_commands()
-    assert install.startswith('pip install -e ".[test,cluster]"'), "the tests' extras, Dask included, are installed"
+    assert install.startswith('pip install -e ".[test,cluster,calib]"'), \
+        "the tests' extras, Dask, Optuna and SALib included, are installed"
     ci = [line.strip() for line in (ROOT / ".ci" / "run").read_text().splitlines()
           if line.strip() and not line.lstrip().startswith("#")]
     assert ci[-1] == tests, "CI's last step is the README's test command"
-    assert any('pip install -q -e ".[test,cluster]"' in line for line in ci)
+    assert any('pip install -q -e ".[test,cluster,calib]"' in line for line in ci)
     assert any("apt-get install" in line and "xvfb" in line for line in ci), "CI installs the live test's X server"
 
 

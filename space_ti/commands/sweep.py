@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+from dataclasses import replace
 
 from space_ti.commands.common import positive_int
 
@@ -30,6 +31,9 @@ Unknown keys are errors."""
 
 
 def add_selection_args(p) -> None:
+    p.add_argument("--config", metavar="F.toml",
+                   help="parameters over the preset's [sim] table (a [sim] table or top-level keys, e.g. the "
+                        "scenes/calibrated.toml that `space-ti calibrate` writes)")
     p.add_argument("--maps-dir", metavar="DIR",
                    help="where preset map paths are looked up (default $SPACE_TI_MAPS, else ../shared/maps)")
     p.add_argument("--workers", type=positive_int, default=None,
@@ -59,6 +63,7 @@ def register(sub) -> None:
 
 
 def sweep_preset(preset_name: str, args, db: str, *, all_maps: bool = False, batch_seeds: int | None = None):
+    from space_ti.config import file_overrides
     from space_ti.io import check_writable
     from space_ti.paths import maps_dir
     from space_ti.sweep.preset import expand, load_preset, parse_where
@@ -68,6 +73,8 @@ def sweep_preset(preset_name: str, args, db: str, *, all_maps: bool = False, bat
     check_writable(db)
     where = parse_where(args.where)
     preset = load_preset(preset_name, quick=args.quick, all_maps=all_maps)
+    if args.config:
+        preset = replace(preset, config=preset.config.replace(**file_overrides(args.config)))
     tasks = expand(preset, maps_dir(args.maps_dir), where, batch_seeds)
     runs = sum(len(t.runs) for t in tasks)
     workers = args.workers or default_workers()

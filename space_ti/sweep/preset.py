@@ -262,9 +262,10 @@ def _selected(where: dict[str, set[str]], field_name: str, *values) -> bool:
 
 
 def expand(preset: Preset, maps_dir: Path, where: dict[str, set[str]] | None = None,
-           batch_seeds: int | None = None) -> list[Task]:
+           batch_seeds: int | None = None, cache: dict | None = None) -> list[Task]:
     """The preset's tasks, ordered by (map, N, method); the runner regroups them by state key. Loads every
-    map once, for its content hash and grid size, and to fail early."""
+    map once, for its content hash and grid size, and to fail early; `cache` keeps the loaded maps and
+    their layouts across calls (sensitivity and calibration expand one preset for many configurations)."""
     from space_ti.methods import method_names
     from space_ti.scenes import make_plan
 
@@ -280,12 +281,17 @@ def expand(preset: Preset, maps_dir: Path, where: dict[str, set[str]] | None = N
     cfg = preset.config
     config = cfg.to_dict()
     tasks: list[Task] = []
-    layouts: dict = {}
+    cache = {} if cache is None else cache
+    plans, layouts = cache.setdefault("plans", {}), cache.setdefault("layouts", {})
     for spec in map_specs(preset, maps_dir):
         if not _selected(where, "map", spec, Path(spec).stem):
             continue
         path, proc = resolve_map(spec, maps_dir)
-        plan = make_plan(path, proc, map_scale=preset.map_scale, config=cfg)
+        # The map processing reads only these parameters (space_ti.scenes.make_plan).
+        plan_key = (path, proc, preset.map_scale, cfg.cell_size, cfg.door_width, cfg.robot_radius)
+        if plan_key not in plans:
+            plans[plan_key] = make_plan(path, proc, map_scale=preset.map_scale, config=cfg)
+        plan = plans[plan_key]
         for n in robots:
             scene = planned_scene_hash(plan, cfg, n, layouts)
             for method in methods:

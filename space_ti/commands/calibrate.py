@@ -1,0 +1,68 @@
+"""`space-ti calibrate`: fit the plausible box to the paper's Table I with Optuna (resumable), score the
+best set on the test half of the maps, and write it as a `--config` file."""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+
+from space_ti.commands.common import positive_int
+from space_ti.commands.sensitivity import add_box_args, add_sample_args, output_folder, sample_from
+
+QUICK_TRIALS = 4
+QUICK_ROBOTS = (16, 64, 256)
+DEFAULT_OUT = Path("scenes") / "calibrated.toml"
+
+
+def register(sub) -> None:
+    p = sub.add_parser("calibrate", help="fit the paper's unstated parameters to its Table I (resumable)")
+    p.add_argument("--trials", type=positive_int, metavar="T",
+                   help=f"trials in all, those stored included (default 100; --quick {QUICK_TRIALS})")
+    p.add_argument("--seed", type=int, default=1, help="seed of the TPE sampler (default 1)")
+    p.add_argument("--paper", metavar="table1.csv",
+                   help="the paper's Table I (default: paper/table1.csv beside the maps folder)")
+    p.add_argument("--config-out", metavar="F.toml", default=str(DEFAULT_OUT),
+                   help=f"where the calibrated parameters go (default {DEFAULT_OUT})")
+    add_box_args(p)
+    add_sample_args(p, "default: all of it")
+    p.set_defaults(func=main)
+
+
+def main(args) -> int:
+    from space_ti.io import check_output
+    from space_ti.paths import maps_dir
+    from space_ti.sweep import bounds
+    from space_ti.sweep.calibrate import Calibration, summary_comments, write_calibrated
+    from space_ti.sweep.points import Planner
+    from space_ti.sweep.runner import default_workers
+    from space_ti.sweep.table1 import read_paper
+
+    config_out = check_output(args.config_out, (".toml",), "calibrated parameters")
+    box = bounds.resolve(bounds.parse_bounds(args.bound), args.params)
+    folder = maps_dir(args.maps_dir)
+    paper_path = Path(args.paper or folder.parent / "paper" / "table1.csv")
+    paper = read_paper(paper_path)
+    sample = sample_from(args, None, 2, QUICK_ROBOTS if args.quick else None)
+    train, test = Planner(sample, folder), Planner(sample.for_half("test"), folder)
+    trials = args.trials or (QUICK_TRIALS if args.quick else 100)
+    out = output_folder(args.out or ("calibrate-quick" if args.quick else "calibrate"))
+    print("The box (space_ti/sweep/bounds.py):")
+    print("\n".join(bounds.table_lines(box)))
+    workers = args.workers or default_workers()
+    print(f"calibrate: {trials} trials of {sum(len(t.runs) for t in train.tasks({}))} runs on the training maps "
+          f"into {out} with {workers} {args.executor} workers", flush=True)
+    start = time.perf_counter()
+    cal = Calibration(out, box, paper, train, test, seed=args.seed, workers=workers, executor=args.executor,
+                      scheduler=args.scheduler, quiet=args.quiet, log=lambda line: print(line, flush=True))
+    cal.run(trials)
+    best = cal.best()
+    test_best = cal.evaluate(test, best.params, "test-best", "test")
+    defaults = cal.defaults_trial()
+    test_defaults = (test_best if defaults is None or defaults.number == best.number
+                     else cal.evaluate(test, defaults.params, "test-defaults", "test"))
+    comments = summary_comments(cal, best, test_best, test_defaults if defaults else None, paper_path)
+    write_calibrated(config_out, {b.name: float(best.params[b.name]) for b in box}, comments)
+    print("\n".join(comments[3:6]))
+    print(f"wrote {config_out} ({time.perf_counter() - start:.0f} s; studies in {out}, rerun to resume or to add "
+          f"trials with a larger --trials)")
+    return 0

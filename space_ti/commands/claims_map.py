@@ -1,0 +1,36 @@
+"""`space-ti claims-map`: where the paper's claims hold over the parameter points of sensitivity and
+calibration databases (`space_ti.sweep.claims_map`)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+
+def register(sub) -> None:
+    p = sub.add_parser("claims-map", help="share of Morris points / calibration trials where each claim holds")
+    p.add_argument("databases", nargs="+", metavar="runs.sqlite",
+                   help="the runs.sqlite of `space-ti sensitivity` or `space-ti calibrate` output folders")
+    p.add_argument("-o", "--out", metavar="DIR", default="claims-map", help="output folder (default claims-map/)")
+    p.set_defaults(func=main)
+
+
+def main(args) -> int:
+    from space_ti.commands.sensitivity import output_folder
+    from space_ti.errors import SpaceError
+    from space_ti.sweep.claims_map import point_claims, summarise, write_outputs
+
+    points, labels = [], {}
+    for db in args.databases:
+        if not Path(db).is_file():
+            raise SpaceError(f"{db}: no such results database")
+        found = point_claims(db)
+        labels[str(db)] = f"{db}: {len(found)} points"
+        points += found
+    out = output_folder(args.out)
+    summaries = summarise(points)
+    paths = write_outputs(out, summaries, labels)
+    for s in summaries:
+        share = "--" if s.points == 0 else f"{100 * s.holds:.0f} %"
+        print(f"{s.source} claim {s.claim}: holds at {share} of {s.points} decided points")
+    print(f"table: {paths['claims_map.md']}  figure: {paths['claims_map.png']}")
+    return 0

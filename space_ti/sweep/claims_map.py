@@ -1,0 +1,159 @@
+"""Where the paper's claims hold: the claims check (`space_ti.sweep.claims.check_claims`) on every parameter
+point of sensitivity and calibration databases, the share of points where each claim holds, and along which
+parameters it breaks.
+
+A point is one Morris point or one calibration trial (test-half evaluations are left out: other maps). A
+claim the point's runs cannot decide (undecided) does not count. "Breaks along" compares, for each
+parameter, the share of points where the claim holds among those in the upper half of the parameter's
+range with the share in the lower half: a difference near -1 says the claim holds at low values only, near
++1 at high values only, near 0 that this parameter does not decide it.
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+from dataclasses import dataclass
+from pathlib import Path
+
+from space_ti.io import atomic_path
+from space_ti.sweep.bounds import BOUNDS
+from space_ti.sweep.claims import TEXTS, check_claims
+from space_ti.sweep.points import point_rows, stored_points
+from space_ti.sweep.report import build
+
+ROLES = ("morris", "trial")
+OUTPUTS = ("claims_map.md", "claims_map.csv", "claims_map.png", "claims_map.pdf")
+
+
+@dataclass(frozen=True)
+class PointClaims:
+    source: str
+    point: str
+    params: dict[str, float]
+    holds: dict[str, bool | None]    # claim id -> holds
+
+
+def point_claims(db: str | Path) -> list[PointClaims]:
+    out = []
+    for name, _, params in stored_points(db, ROLES):
+        rows = point_rows(db, name)
+        if rows:
+            out.append(PointClaims(str(db), name, params, {c.id: c.holds for c in check_claims(build(rows))}))
+    return out
+
+
+def _span(points: list[PointClaims], name: str) -> tuple[float, float]:
+    """The parameter's range: its row of the box, else what the points span."""
+    row = next((b for b in BOUNDS if b.name == name), None)
+    if row is not None:
+        return row.lo, row.hi
+    values = [p.params[name] for p in points]
+    return min(values), max(values)
+
+
+def _share(flags: list[bool]) -> float:
+    return sum(flags) / len(flags) if flags else math.nan
+
+
+@dataclass(frozen=True)
+class ClaimSummary:
+    source: str
+    claim: str
+    points: int                   # points with a decided verdict
+    holds: float                  # their share where it holds
+    along: dict[str, float]       # parameter -> share holding in the upper half minus the lower half
+
+
+def summarise(points: list[PointClaims]) -> list[ClaimSummary]:
+    out = []
+    for source in dict.fromkeys(p.source for p in points):
+        mine = [p for p in points if p.source == source]
+        names = list(dict.fromkeys(n for p in mine for n in p.params))
+        for cid in TEXTS:
+            decided = [p for p in mine if p.holds.get(cid) is not None]
+            along = {}
+            for name in names:
+                lo, hi = _span(mine, name)
+                mid = (lo + hi) / 2
+                low = [p.holds[cid] for p in decided if name in p.params and p.params[name] <= mid]
+                high = [p.holds[cid] for p in decided if name in p.params and p.params[name] > mid]
+                along[name] = _share(high) - _share(low)
+            out.append(ClaimSummary(source, cid, len(decided), _share([p.holds[cid] for p in decided]), along))
+    return out
+
+
+def _breaks(s: ClaimSummary, top: int = 2) -> str:
+    ranked = sorted(((abs(v), k, v) for k, v in s.along.items() if math.isfinite(v) and v != 0), reverse=True)
+    if not ranked:
+        return "--"
+    return ", ".join(f"`{k}` (holds more {'high' if v > 0 else 'low'}: {v:+.2f})" for _, k, v in ranked[:top])
+
+
+def markdown(summaries: list[ClaimSummary], labels: dict[str, str]) -> str:
+    lines = ["# Where the paper's claims hold", ""]
+    for source in dict.fromkeys(s.source for s in summaries):
+        lines += [f"## {labels[source]}", "", "| claim | points decided | holds | breaks along |",
+                  "|---|---:|---:|---|"]
+        for s in summaries:
+            if s.source == source:
+                share = "--" if not math.isfinite(s.holds) else f"{100 * s.holds:.0f} %"
+                lines.append(f"| ({s.claim}) {TEXTS[s.claim]} | {s.points} | {share} | {_breaks(s)} |")
+        lines.append("")
+    lines += ["Breaks along: the parameters whose upper and lower halves of the range differ most in the share of "
+              "points where the claim holds (upper minus lower).", ""]
+    return "\n".join(lines)
+
+
+def figure(summaries: list[ClaimSummary], labels: dict[str, str]):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    import numpy as np
+
+    sources = list(dict.fromkeys(s.source for s in summaries)) or ["(no points)"]
+    claims = list(TEXTS)
+    fig, axes = plt.subplots(len(sources), 1, figsize=(9.0, 2.6 + 0.4 * len(claims) * len(sources)), squeeze=False)
+    for ax, source in zip(axes[:, 0], sources):
+        mine = [s for s in summaries if s.source == source]
+        names = list(dict.fromkeys(k for s in mine for k in s.along))
+        m = np.full((len(claims), len(names) + 1), np.nan)
+        for s in mine:
+            i = claims.index(s.claim)
+            m[i, 0] = s.holds
+            for j, k in enumerate(names):
+                m[i, j + 1] = s.along[k]
+        ax.imshow(np.nan_to_num(m, nan=0.0), cmap="RdBu", vmin=-1.0, vmax=1.0, aspect="auto")
+        for i in range(m.shape[0]):
+            for j in range(m.shape[1]):
+                text = "--" if not math.isfinite(m[i, j]) else (f"{100 * m[i, j]:.0f}%" if j == 0 else f"{m[i, j]:+.1f}")
+                ax.text(j, i, text, ha="center", va="center", fontsize=6)
+        ax.axvline(0.5, color="black", lw=1.0)
+        ax.set_xticks(range(len(names) + 1), ["holds"] + names, rotation=45, ha="right", fontsize=7)
+        ax.set_yticks(range(len(claims)), [f"claim {c}" for c in claims], fontsize=7)
+        ax.set_title(f"{labels.get(source, source)}: share of points where each claim holds; then, per parameter, "
+                     "that share in the upper half of its range minus the lower half", fontsize=8)
+    fig.tight_layout()
+    return fig
+
+
+def write_outputs(out_dir: Path, summaries: list[ClaimSummary], labels: dict[str, str]) -> dict[str, Path]:
+    import matplotlib.pyplot as plt
+
+    paths = {name: out_dir / name for name in OUTPUTS}
+    with atomic_path(paths["claims_map.md"]) as tmp:
+        tmp.write_text(markdown(summaries, labels), encoding="utf-8")
+    with atomic_path(paths["claims_map.csv"]) as tmp:
+        with open(tmp, "w", newline="", encoding="utf-8") as fh:
+            w = csv.writer(fh)
+            w.writerow(["source", "claim", "points_decided", "holds_share", "parameter", "upper_minus_lower"])
+            for s in summaries:
+                for k, v in s.along.items():
+                    w.writerow([s.source, s.claim, s.points, s.holds, k, v])
+    fig = figure(summaries, labels)
+    for name in ("claims_map.png", "claims_map.pdf"):
+        with atomic_path(paths[name]) as tmp:
+            fig.savefig(tmp, dpi=150)
+    plt.close(fig)
+    return paths

@@ -1,0 +1,231 @@
+"""Sensitivity screening and calibration: the loss on a hand-built database, the Morris analysis on a known
+function, the claims map, a killed calibration resumed, the calibrated file used by run, sweep and
+reproduce, and bad bounds as one-line errors."""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import signal
+import sqlite3
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from space_ti.errors import SpaceError
+from space_ti.sweep.db import Store
+
+# Two procedural buildings (the training and the test half), two methods of Table I, a few seconds a run.
+TINY = """
+dataset = "HouseExpo"
+maps = ["procedural:1", "procedural:2"]
+methods = ["frontier", "space"]
+robots = [16]
+seeds = 1
+batch_seeds = 1
+[sim]
+coverage_target = 0.3
+max_time = 12.0
+"""
+PAPER = """dataset,robots,frontier,mmpf,alloc,lane,space,space_t_cov_ticks,space_delta_t_cov_percent
+HouseExpo,16,0.000,0.000,0.000,0.000,0.000,1565,-38
+HouseExpo,64,0.046,0.013,0.008,0.004,0.003,870,2
+KTH,64,0.181,0.046,0.040,0.021,0.026,3972,2
+"""
+
+
+def cli(*args, **kw) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-m", "space_ti.cli", *map(str, args)], capture_output=True, text=True,
+                          timeout=900, **kw)
+
+
+def one_line_error(res: subprocess.CompletedProcess, match: str) -> None:
+    assert res.returncode == 2, res.stderr
+    lines = res.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("space-ti: error: "), res.stderr
+    assert match in lines[0], lines[0]
+
+
+def _row(i: int, dataset: str, robots: int, method: str, rate, t_cov: int, censored: bool = False) -> dict:
+    return {"key": f"k{i}", "status": "ok", "sweep": "hand", "dataset": dataset, "map": f"m{i % 2}",
+            "map_spec": f"m{i % 2}", "map_hash": f"h{i % 2}", "method": method, "robots": robots, "seed": 1 + i % 2,
+            "config": "{}", "t_cov": None if censored else t_cov, "censored": int(censored),
+            "ticks": t_cov, "coverage": 0.95, "contact_rate": rate, "contacts": 0}
+
+
+def test_the_loss_of_a_hand_built_database(tmp_path):
+    from space_ti.sweep.table1 import RATE_FLOOR, loss, read_paper
+
+    (tmp_path / "table1.csv").write_text(PAPER)
+    spec = [  # (dataset, N, method, contact rates of two runs, coverage times)
+        ("HouseExpo", 64, "frontier", (0.1, 0.3), (700, 900)),
+        ("HouseExpo", 64, "mmpf", (0.0, 0.0), (800, 800)),       # zero: floored, as the paper's zeros are
+        ("HouseExpo", 64, "alloc", (0.008, None), (800, 800)),   # a run without a defined rate is left out
+        ("HouseExpo", 64, "lane", (0.004, 0.004), (800, 800)),
+        ("HouseExpo", 64, "space", (0.004, 0.008), (850, 950)),
+        ("HouseExpo", 64, "random", (9.0, 9.0), (800, 800)),     # not a method of Table I
+        ("HouseExpo", 16, "frontier", (0.0001, 0.0), (1500, 1600)),
+        ("HouseExpo", 16, "space", (0.0, 0.0002), (1000, 1000)),
+        ("HouseExpo", 48, "space", (5.0, 5.0), (10, 10)),         # no such row in the paper
+    ]
+    db = tmp_path / "hand.sqlite"
+    with Store(db) as store:
+        i = 0
+        for ds, n, m, rates, times in spec:
+            for rate, t in zip(rates, times):
+                store.put(_row(i, ds, n, m, rate, t, censored=(m == "space" and t == 950)))
+                i += 1
+        rows = store.rows()
+    result = loss(rows, read_paper(tmp_path / "table1.csv"))
+    ln = math.log
+    expected = [
+        ln(0.2 / 0.046), ln(RATE_FLOOR / 0.013), 0.0, 0.0, ln(0.006 / 0.003),  # the five rates at N = 64
+        ln(900 / 870), ln((900 / 800) / 1.02),                                  # SPACE's T_cov, Δ as a ratio
+        0.0, 0.0, ln(1000 / 1565), ln((1000 / 1550) / 0.62),                   # N = 16: rates under the floor
+    ]
+    assert len(result.terms) == len(expected) == 11, [(t[0].what, t[0].robots) for t in result.terms]
+    assert result.value == pytest.approx(sum(e * e for e in expected) / len(expected), rel=1e-12)
+    assert result.rms == pytest.approx(math.sqrt(result.value))
+
+
+def test_morris_effects_of_a_known_function():
+    from space_ti.sweep.bounds import resolve
+    from space_ti.sweep.sensitivity import analyse, design
+
+    box = resolve(None, "w_n,w_e,alloc_clusters")
+    x = design(box, 4, 4, seed=3)
+    assert x.shape == (4 * 4, 3)
+    assert set(np.unique(x[:, 2])) <= {4.0, 8.0, 12.0, 16.0}, "a whole-numbered parameter's levels are whole"
+    assert np.array_equal(x, design(box, 4, 4, seed=3)), "the design is a function of its seed"
+    # y = 2 w_n over its range (1..8), nothing of w_e, and only in one dataset a step in alloc_clusters.
+    values = [{"A": {"gain": 2 * r[0], "delta": float(r[2] > 10)}} for r in x]
+    effects = {(e.quantity, e.parameter): e for e in analyse(box, x, values, 4, seed=3)}
+    assert effects["gain", "w_n"].mu_star == pytest.approx(2 * 7)
+    assert effects["gain", "w_n"].sigma == pytest.approx(0, abs=1e-9)
+    assert effects["gain", "w_e"].mu_star == pytest.approx(0, abs=1e-9)
+    assert effects["delta", "alloc_clusters"].mu_star > 0 and effects["delta", "w_n"].mu_star == 0
+    assert ("t_cov_16", "w_n") not in effects, "a quantity no point has gets no row"
+
+
+def test_the_claims_map_finds_the_parameter_a_claim_breaks_along():
+    from space_ti.sweep.claims_map import PointClaims, summarise
+
+    points = [PointClaims("db", f"p{i}", {"w_n": w, "w_e": e}, {"1": w > 4, "2": None})
+              for i, (w, e) in enumerate([(1, 0), (2, 1), (6, 0), (8, 1), (7, 0.5)])]
+    by = {s.claim: s for s in summarise(points)}
+    assert by["1"].points == 5 and by["1"].holds == pytest.approx(3 / 5)
+    assert by["1"].along["w_n"] == pytest.approx(1.0), "holds exactly in the upper half of w_n"
+    assert abs(by["1"].along["w_e"]) < 1
+    assert by["2"].points == 0 and math.isnan(by["2"].holds), "undecided points do not count"
+
+
+@pytest.mark.parametrize("command", ["sensitivity", "calibrate"])
+@pytest.mark.parametrize("args, match", [
+    (["--bound", "nope=0:1"], "--bound nope: not a parameter of the box"),
+    (["--bound", "w_n=8:2"], "the lower bound must be below the upper"),
+    (["--bound", "gamma_rho=0.5:1.2"], "parameter gamma_rho: 1.2 is outside"),
+    (["--bound", "alloc_clusters=4.5:16"], "takes whole numbers"),
+    (["--bound", "w_n=1-8"], "expected NAME=LO:HI"),
+    (["--bound", "d_n=0.3:0.7", "--bound", "rab_range=0.65:1.5"], "d_n up to 0.7 m exceeds rab_range down to 0.65 m"),
+    (["--params", "w_n,bogus"], "'bogus' is not a parameter of the box"),
+])
+def test_bad_bounds_are_one_line_errors(tmp_path, command, args, match):
+    res = cli(command, *args, "-o", tmp_path / "out", cwd=tmp_path)
+    one_line_error(res, match)
+    assert not (tmp_path / "out").exists(), "nothing is written before the input is checked"
+
+
+def _counted_trials(study: Path) -> list[tuple[int, str]]:
+    con = sqlite3.connect(study)
+    try:
+        return sorted(con.execute("SELECT number, state FROM trials"))
+    finally:
+        con.close()
+
+
+def test_a_killed_calibration_resumes_with_its_stored_trials(tmp_path):
+    """Kill the calibration when it reports its first stored trial; the rerun keeps that trial, re-asks any
+    trial the kill interrupted, and goes on to the trial count asked for."""
+    (tmp_path / "tiny.toml").write_text(TINY)
+    (tmp_path / "table1.csv").write_text(PAPER)
+    args = [sys.executable, "-m", "space_ti.cli", "calibrate", "--preset", "tiny.toml", "--paper", "table1.csv",
+            "--params", "w_n,d_n", "--trials", "3", "-o", "cal", "--config-out", "calibrated.toml", "--workers", "1",
+            "--quiet"]
+    proc = subprocess.Popen(args, cwd=tmp_path, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            start_new_session=True)
+    try:
+        first = next(line for line in proc.stdout if line.startswith("trial "))
+    finally:
+        os.killpg(proc.pid, signal.SIGKILL)
+        proc.wait(timeout=60)
+    assert first.startswith("trial 0 (the defaults): loss ")
+    assert not (tmp_path / "calibrated.toml").exists()
+    before = _counted_trials(tmp_path / "cal" / "study.sqlite")
+    assert ("COMPLETE" in {s for _, s in before}) and len([s for _, s in before if s == "COMPLETE"]) < 3
+
+    res = subprocess.run(args, cwd=tmp_path, capture_output=True, text=True, timeout=900)
+    assert res.returncode == 0, res.stderr
+    stored = sum(s == "COMPLETE" for _, s in before)
+    assert f"{stored} of 3 trials already stored" in res.stdout
+    numbers = [int(line.split()[1].rstrip(":")) for line in res.stdout.splitlines() if line.startswith("trial ")]
+    assert numbers and min(numbers) >= stored, "no stored trial is run again"
+    after = _counted_trials(tmp_path / "cal" / "study.sqlite")
+    assert sum(s == "COMPLETE" for _, s in after) == 3
+    assert [t for t in after if t in before and t[1] == "COMPLETE"] == [t for t in before if t[1] == "COMPLETE"]
+    text = (tmp_path / "calibrated.toml").read_text()
+    for needed in ("# train loss ", "# test loss ", "# training maps:", "#   HouseExpo: procedural:1", "# commit: ",
+                   "\n[sim]\n", "\nw_n = ", "\nd_n = "):
+        assert needed in text, text
+    from space_ti.config import load_config
+
+    assert 1.0 <= load_config(tmp_path / "calibrated.toml").w_n <= 8.0
+
+
+def test_the_calibrated_file_is_used_by_run_sweep_and_reproduce(tmp_path, monkeypatch):
+    from space_ti.cli import main
+    from space_ti.commands import reproduce
+    from space_ti.sweep.calibrate import write_calibrated
+
+    cal = tmp_path / "calibrated.toml"
+    write_calibrated(cal, {"w_n": 2.5, "alloc_clusters": 12.0}, ["train loss 1.0", "a comment"])
+    (tmp_path / "tiny.toml").write_text(TINY)
+
+    res = cli("run", "--procedural", "1", "--robots", "16", "--config", cal, "--set", "max_time=3", "--out",
+              tmp_path / "run.json")
+    assert res.returncode == 0, res.stderr
+    assert json.loads((tmp_path / "run.json").read_text())["config"]["w_n"] == 2.5
+
+    res = cli("sweep", tmp_path / "tiny.toml", "--config", cal, "--db", tmp_path / "s.sqlite", "--workers", "1",
+              "--quiet")
+    assert res.returncode == 0, res.stderr
+    with Store(tmp_path / "s.sqlite") as store:
+        configs = [json.loads(r["config"]) for r in store.rows()]
+    assert len(configs) == 4
+    assert {(c["w_n"], c["alloc_clusters"], c["max_time"]) for c in configs} == {(2.5, 12.0, 12.0)}, \
+        "the file's parameters over the preset's own [sim] table"
+
+    monkeypatch.setattr(reproduce, "PAPER_PRESETS", (str(tmp_path / "tiny.toml"),))
+    assert main(["reproduce", "--config", str(cal), "-o", str(tmp_path / "rep"), "--workers", "1", "--quiet",
+                 "--where", "map=procedural:1"]) == 0
+    with Store(tmp_path / "rep" / "results.sqlite") as store:
+        assert {json.loads(r["config"])["w_n"] for r in store.rows()} == {2.5}
+
+
+def test_a_parameter_file_in_scenes_is_not_a_sweep_preset():
+    from space_ti.presets import kind_of
+
+    assert kind_of({"sim": {"w_n": 2.0}}) == "config"
+    assert kind_of({"maps": ["procedural:1"], "sim": {}}) == "sweep"
+    assert kind_of({"figure": {}, "sim": {}}) == "figure"
+
+
+def test_bad_calibrated_parameters_are_refused_before_writing(tmp_path):
+    from space_ti.sweep.calibrate import write_calibrated
+
+    with pytest.raises(SpaceError, match="gamma_e"):
+        write_calibrated(tmp_path / "c.toml", {"gamma_e": 2.0}, [])
+    assert not (tmp_path / "c.toml").exists()
