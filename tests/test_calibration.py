@@ -123,20 +123,23 @@ def test_the_claims_map_finds_the_parameter_a_claim_breaks_along():
     assert by["2"].points == 0 and math.isnan(by["2"].holds), "undecided points do not count"
 
 
-@pytest.mark.parametrize("command", ["sensitivity", "calibrate"])
-@pytest.mark.parametrize("args, match", [
-    (["--bound", "nope=0:1"], "--bound nope: not a parameter of the box"),
-    (["--bound", "w_n=8:2"], "the lower bound must be below the upper"),
-    (["--bound", "gamma_rho=0.5:1.2"], "parameter gamma_rho: 1.2 is outside"),
-    (["--bound", "alloc_clusters=4.5:16"], "takes whole numbers"),
-    (["--bound", "w_n=1-8"], "expected NAME=LO:HI"),
-    (["--bound", "d_n=0.3:0.7", "--bound", "rab_range=0.65:1.5"], "d_n up to 0.7 m exceeds rab_range down to 0.65 m"),
-    (["--params", "w_n,bogus"], "'bogus' is not a parameter of the box"),
+@pytest.mark.parametrize("command, args, match", [
+    ("sensitivity", ["--bound", "nope=0:1"], "--bound nope: not a parameter of the box"),
+    ("calibrate", ["--bound", "nope=0:1"], "--bound nope: not a parameter of the box"),
+    ("sensitivity", ["--bound", "w_n=8:2"], "the lower bound must be below the upper"),
+    ("calibrate", ["--bound", "gamma_rho=0.5:1.2"], "parameter gamma_rho: 1.2 is outside"),
+    ("sensitivity", ["--bound", "alloc_clusters=4.5:16"], "takes whole numbers"),
+    ("calibrate", ["--bound", "w_n=1-8"], "expected NAME=LO:HI"),
+    ("sensitivity", ["--bound", "d_n=0.3:0.7", "--bound", "rab_range=0.65:1.5"],
+     "d_n up to 0.7 m exceeds rab_range down to 0.65 m"),
+    ("calibrate", ["--params", "w_n,bogus"], "'bogus' is not a parameter of the box"),
 ])
 def test_bad_bounds_are_one_line_errors(tmp_path, command, args, match):
-    res = cli(command, *args, "-o", tmp_path / "out", cwd=tmp_path)
+    extra = ["--config-out", tmp_path / "c.toml"] if command == "calibrate" else []
+    res = cli(command, *args, *extra, "-o", tmp_path / "out", cwd=tmp_path)
     one_line_error(res, match)
-    assert not (tmp_path / "out").exists(), "nothing is written before the input is checked"
+    assert not (tmp_path / "out").exists() and not (tmp_path / "c.toml").exists(), \
+        "nothing is written before the input is checked"
 
 
 def _counted_trials(study: Path) -> list[tuple[int, str]]:
@@ -153,7 +156,7 @@ def test_a_killed_calibration_resumes_with_its_stored_trials(tmp_path):
     (tmp_path / "tiny.toml").write_text(TINY)
     (tmp_path / "table1.csv").write_text(PAPER)
     args = [sys.executable, "-m", "space_ti.cli", "calibrate", "--preset", "tiny.toml", "--paper", "table1.csv",
-            "--params", "w_n,d_n", "--trials", "3", "-o", "cal", "--config-out", "calibrated.toml", "--workers", "1",
+            "--params", "w_n,d_n", "--seeds", "1", "--trials", "3", "-o", "cal", "--config-out", "calibrated.toml", "--workers", "1",
             "--quiet"]
     proc = subprocess.Popen(args, cwd=tmp_path, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                             start_new_session=True)

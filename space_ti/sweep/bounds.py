@@ -34,22 +34,25 @@ class Bound:
 BOUNDS = (
     Bound("contact_clearance", 0.01, 0.10, "what counts as a contact (and the start lattice's gap): 1 cm, a touch, "
           "to 10 cm, a near miss; the paper does not say"),
-    Bound("startup_window", 2.0, 20.0, "the placement artefacts left out: 2 s, the first steps, to 20 s, the "
-          "lattice dissolving at 0.2 m/s"),
+    Bound("startup_window", 2.0, 20.0, "the stretch of placement artefacts left out, from the first 20 ticks to "
+          "four times the default"),
     Bound("wheel_speed", 0.1, 0.3, "a cruise from half the default to the foot-bot's 0.3 m/s top speed"),
     Bound("sensing_radius", 1.0, 4.0, "a short-range depth sensor: 1 to 4 m of line of sight"),
-    Bound("d_n", 0.3, 0.6, "personal space from about one body width beyond contact to the default plus a fifth; "
-          "at most the smallest rab_range, so every point of the box is valid"),
-    Bound("rab_range", 0.6, 1.5, "the foot-bot's range-and-bearing board, reliable to about 1.5 m indoors"),
+    Bound("d_n", 0.3, 0.6, "personal space from 0.3 m (a body's width beyond contact) to the default plus a fifth; "
+          "at most the smallest rab_range, so every point of the box is a valid configuration"),
+    Bound("rab_range", 0.6, 1.5, "neighbour sensing from just above the largest d_n to about twice the default"),
     Bound("w_n", 1.0, 8.0, "neighbour repulsion from equal to the frontier drive to eight times it"),
-    Bound("w_e", 0.0, 1.0, "explore-pheromone weight from off to equal to the frontier drive"),
-    Bound("w_rho", 0.0, 1.0, "density weight from off to equal to the frontier drive"),
+    Bound("w_e", 0.1, 1.0, "explore-pheromone weight up to equal to the frontier drive; not off, which makes "
+          "SPACE the MMPF method"),
+    Bound("w_rho", 0.1, 1.0, "density weight up to equal to the frontier drive; not off, which makes MMPF the "
+          "frontier method"),
     Bound("gamma_e", 0.95, 0.999, "explored space remembered for 2 s to 100 s (1 / (1 - gamma) ticks)"),
     Bound("gamma_rho", 0.5, 0.95, "a robot's passage forgotten within 0.2 s to 2 s"),
     Bound("density_cell", 0.2, 1.0, "crowding counted from about one robot diameter to a corridor's width"),
     Bound("field_period", 0.5, 2.0, "the frontier BFS from twice to half the default rate"),
     Bound("w_t", 0.25, 2.0, "lane's handed sidestep from a quarter to twice the frontier drive"),
-    Bound("alloc_clusters", 4, 16, "MinPos frontier clusters from half to twice the default, up to its 16 maximum"),
+    Bound("alloc_clusters", 4, 16, "MinPos frontier clusters from half to twice the default (its parameter's "
+          "maximum)"),
 )
 
 

@@ -22,6 +22,7 @@ from pathlib import Path
 from space_ti.errors import SpaceError
 from space_ti.sweep.db import Store
 from space_ti.sweep.preset import Preset, Task, expand, load_preset, map_specs
+from space_ti.sweep.report import counted
 
 FIVE = ("frontier", "mmpf", "alloc", "lane", "space")   # the methods of Table I
 HALVES = ("train", "test")
@@ -85,7 +86,8 @@ class Planner:
                 raise SpaceError(f"{preset.source}: no {'method of Table I' if not methods else 'swarm size'} "
                                  f"to run (methods {', '.join(FIVE)}; sizes {sample.robots})")
             if sample.seeds > len(preset.seeds):
-                raise SpaceError(f"{preset.source}: has {len(preset.seeds)} seeds, {sample.seeds} asked for")
+                raise SpaceError(f"{preset.source}: has {counted(len(preset.seeds), 'seed')}, {sample.seeds} asked for "
+                                 f"(--seeds)")
             self.presets.append(replace(preset, maps=tuple(specs), map_globs=(), methods=methods, robots=robots,
                                         seeds=preset.seeds[:sample.seeds]))
 
