@@ -91,6 +91,11 @@ def test_the_loss_of_a_hand_built_database(tmp_path):
     assert result.value == pytest.approx(sum(e * e for e in expected) / len(expected), rel=1e-12)
     assert result.rms == pytest.approx(math.sqrt(result.value))
 
+    undefined = [r for r in rows if not (r["method"] == "lane" and r["robots"] == 64)]
+    undefined += [_row(99, "HouseExpo", 64, "lane", None, 300)]
+    with pytest.raises(SpaceError, match="HouseExpo N=64 lane: undefined"):
+        loss(undefined, read_paper(tmp_path / "table1.csv"))
+
 
 def test_morris_effects_of_a_known_function():
     from space_ti.sweep.bounds import resolve

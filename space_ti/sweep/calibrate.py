@@ -50,10 +50,11 @@ def suggest(trial, box: list[Bound]) -> dict[str, float]:
 @dataclass
 class Evaluation:
     params: dict[str, float]
-    loss: Loss | None      # None when a run failed
+    loss: Loss | None      # None when a run failed or a cell is undefined (`error`)
     runs: int
     failed: int
     seconds: float
+    error: str | None = None
 
 
 class Calibration:
@@ -104,7 +105,8 @@ class Calibration:
                  f"its parameters are asked again")
 
     def counted(self) -> list:
-        """The trials that count towards --trials: completed ones, and those that failed by a failed run."""
+        """The trials that count towards --trials: completed ones, and those that failed by themselves (a run
+        failed, a cell undefined), not by a kill."""
         killed = set(self.study.user_attrs.get("killed", []))
         states = self.optuna.trial.TrialState
         return [t for t in self.study.get_trials(deepcopy=False)
@@ -117,8 +119,12 @@ class Calibration:
         with Store(self.db) as store:
             rows = rows_of(store.rows(status=None), tasks)
         failed = sum(r["status"] != "ok" for r in rows)
-        value = None if failed else loss(rows, self.paper)
-        return Evaluation(params, value, len(rows), failed, stats.seconds)
+        if failed:
+            return Evaluation(params, None, len(rows), failed, stats.seconds, f"{failed} of {len(rows)} runs failed")
+        try:
+            return Evaluation(params, loss(rows, self.paper), len(rows), 0, stats.seconds)
+        except SpaceError as exc:  # a cell the runs leave undefined: these parameters cannot be scored
+            return Evaluation(params, None, len(rows), 0, stats.seconds, str(exc))
 
     def run(self, trials: int) -> None:
         states = self.optuna.trial.TrialState
@@ -130,9 +136,9 @@ class Calibration:
             params = suggest(trial, self.box)
             ev = self.evaluate(self.train, params, f"trial-{trial.number:04d}", "trial")
             if ev.loss is None:
-                trial.set_user_attr("failed_runs", ev.failed)
+                trial.set_user_attr("error", ev.error)
                 self.study.tell(trial, state=states.FAIL)
-                self.log(f"trial {trial.number}: {ev.failed} of {ev.runs} runs failed ({ev.seconds:.0f} s)")
+                self.log(f"trial {trial.number}: failed, {ev.error} ({ev.seconds:.0f} s)")
             else:
                 trial.set_user_attr("rms_log_ratio", ev.loss.rms)
                 trial.set_user_attr("cells", len(ev.loss.terms))
@@ -187,7 +193,7 @@ def write_calibrated(path: Path, params: dict[str, float], comments: list[str]) 
 
 def _loss_text(ev: Evaluation | None) -> str:
     if ev is None or ev.loss is None:
-        return "not evaluated" if ev is None else f"{ev.failed} runs failed"
+        return "not evaluated" if ev is None else f"none ({ev.error})"
     return f"{ev.loss.value:.4f} (RMS log-ratio {ev.loss.rms:.3f}, {len(ev.loss.terms)} cells)"
 
 
