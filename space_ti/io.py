@@ -3,6 +3,7 @@ or a bad input never leaves a half-written result."""
 
 from __future__ import annotations
 
+import csv
 import json
 import math
 import os
@@ -86,3 +87,21 @@ def write_json(path: str | Path, data) -> None:
             json.dump(json_safe(data), fh, indent=1, allow_nan=False)
             fh.flush()
             os.fsync(fh.fileno())
+
+
+def write_csv(path: str | Path, rows) -> None:
+    with atomic_path(path) as tmp:
+        with open(tmp, "w", newline="", encoding="utf-8") as fh:
+            csv.writer(fh).writerows(rows)
+
+
+def save_figure(fig, *paths: str | Path, dpi: int = 150) -> None:
+    """A matplotlib figure to each path (its suffix picks the format), then closed."""
+    import matplotlib.pyplot as plt
+
+    try:
+        for path in paths:
+            with atomic_path(path) as tmp:
+                fig.savefig(tmp, dpi=dpi)
+    finally:
+        plt.close(fig)

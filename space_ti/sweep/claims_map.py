@@ -11,12 +11,11 @@ range with the share in the lower half: a difference near -1 says the claim hold
 
 from __future__ import annotations
 
-import csv
 import math
 from dataclasses import dataclass
 from pathlib import Path
 
-from space_ti.io import atomic_path
+from space_ti.io import atomic_path, save_figure, write_csv
 from space_ti.sweep.bounds import BOUNDS
 from space_ti.sweep.claims import TEXTS, check_claims
 from space_ti.sweep.points import point_rows, stored_points
@@ -139,21 +138,11 @@ def figure(summaries: list[ClaimSummary], labels: dict[str, str]):
 
 
 def write_outputs(out_dir: Path, summaries: list[ClaimSummary], labels: dict[str, str]) -> dict[str, Path]:
-    import matplotlib.pyplot as plt
-
     paths = {name: out_dir / name for name in OUTPUTS}
     with atomic_path(paths["claims_map.md"]) as tmp:
         tmp.write_text(markdown(summaries, labels), encoding="utf-8")
-    with atomic_path(paths["claims_map.csv"]) as tmp:
-        with open(tmp, "w", newline="", encoding="utf-8") as fh:
-            w = csv.writer(fh)
-            w.writerow(["source", "claim", "points_decided", "holds_share", "parameter", "upper_minus_lower"])
-            for s in summaries:
-                for k, v in s.along.items():
-                    w.writerow([s.source, s.claim, s.points, s.holds, k, v])
-    fig = figure(summaries, labels)
-    for name in ("claims_map.png", "claims_map.pdf"):
-        with atomic_path(paths[name]) as tmp:
-            fig.savefig(tmp, dpi=150)
-    plt.close(fig)
+    write_csv(paths["claims_map.csv"], [["source", "claim", "points_decided", "holds_share", "parameter",
+                                         "upper_minus_lower"]]
+              + [[s.source, s.claim, s.points, s.holds, k, v] for s in summaries for k, v in s.along.items()])
+    save_figure(figure(summaries, labels), paths["claims_map.png"], paths["claims_map.pdf"])
     return paths

@@ -11,7 +11,6 @@ non-linearly. A trajectory that has a point lacking the quantity is left out of 
 
 from __future__ import annotations
 
-import csv
 import math
 from dataclasses import dataclass
 from pathlib import Path
@@ -19,7 +18,7 @@ from pathlib import Path
 import numpy as np
 
 from space_ti.errors import SpaceError
-from space_ti.io import atomic_path
+from space_ti.io import atomic_path, save_figure, write_csv
 from space_ti.sweep.bounds import Bound
 from space_ti.sweep.table1 import QUANTITIES
 
@@ -151,21 +150,12 @@ def figure(box: list[Bound], effects: list[Effect]):
 
 
 def write_outputs(out_dir: Path, box: list[Bound], effects: list[Effect], header: list[str]) -> dict[str, Path]:
-    import matplotlib.pyplot as plt
-
     paths = {name: out_dir / name for name in OUTPUTS}
     with atomic_path(paths["sensitivity.md"]) as tmp:
         tmp.write_text(markdown(box, effects, header), encoding="utf-8")
-    with atomic_path(paths["sensitivity.csv"]) as tmp:
-        with open(tmp, "w", newline="", encoding="utf-8") as fh:
-            w = csv.writer(fh)
-            w.writerow(["dataset", "quantity", "parameter", "mu_star", "sigma", "mu", "mu_star_conf", "trajectories"])
-            for e in effects:
-                w.writerow([e.dataset, e.quantity, e.parameter, e.mu_star, e.sigma, e.mu, e.mu_star_conf,
-                            e.trajectories])
-    fig = figure(box, effects)
-    for name in ("sensitivity.png", "sensitivity.pdf"):
-        with atomic_path(paths[name]) as tmp:
-            fig.savefig(tmp, dpi=150)
-    plt.close(fig)
+    write_csv(paths["sensitivity.csv"],
+              [["dataset", "quantity", "parameter", "mu_star", "sigma", "mu", "mu_star_conf", "trajectories"]]
+              + [[e.dataset, e.quantity, e.parameter, e.mu_star, e.sigma, e.mu, e.mu_star_conf, e.trajectories]
+                 for e in effects])
+    save_figure(figure(box, effects), paths["sensitivity.png"], paths["sensitivity.pdf"])
     return paths
