@@ -124,6 +124,7 @@ def test_the_claims_map_finds_the_parameter_a_claim_breaks_along():
     by = {s.claim: s for s in summarise(points)}
     assert by["1"].points == 5 and by["1"].holds == pytest.approx(3 / 5)
     assert by["1"].along["w_n"] == pytest.approx(1.0), "holds exactly in the upper half of w_n"
+    assert by["1"].halves["w_n"] == (0, 2, 3, 3)
     assert abs(by["1"].along["w_e"]) < 1
     assert by["2"].points == 0 and math.isnan(by["2"].holds), "undecided points do not count"
 

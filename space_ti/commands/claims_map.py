@@ -18,13 +18,14 @@ def main(args) -> int:
     from space_ti.commands.sensitivity import output_folder
     from space_ti.errors import SpaceError
     from space_ti.sweep.claims_map import point_claims, summarise, write_outputs
+    from space_ti.sweep.report import counted
 
     points, labels = [], {}
     for db in args.databases:
         if not Path(db).is_file():
             raise SpaceError(f"{db}: no such results database")
         found = point_claims(db)
-        labels[str(db)] = f"{db}: {len(found)} points"
+        labels[str(db)] = f"{db}: {counted(len(found), 'point')}"
         points += found
     out = output_folder(args.out)
     summaries = summarise(points)

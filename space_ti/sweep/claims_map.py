@@ -62,6 +62,7 @@ class ClaimSummary:
     points: int                   # points with a decided verdict
     holds: float                  # their share where it holds
     along: dict[str, float]       # parameter -> share holding in the upper half minus the lower half
+    halves: dict[str, tuple[int, int, int, int]]   # parameter -> (holds, points) in the lower, upper half
 
 
 def summarise(points: list[PointClaims]) -> list[ClaimSummary]:
@@ -71,14 +72,16 @@ def summarise(points: list[PointClaims]) -> list[ClaimSummary]:
         names = list(dict.fromkeys(n for p in mine for n in p.params))
         for cid in TEXTS:
             decided = [p for p in mine if p.holds.get(cid) is not None]
-            along = {}
+            along, halves = {}, {}
             for name in names:
                 lo, hi = _span(mine, name)
                 mid = (lo + hi) / 2
                 low = [p.holds[cid] for p in decided if name in p.params and p.params[name] <= mid]
                 high = [p.holds[cid] for p in decided if name in p.params and p.params[name] > mid]
                 along[name] = _share(high) - _share(low)
-            out.append(ClaimSummary(source, cid, len(decided), _share([p.holds[cid] for p in decided]), along))
+                halves[name] = (sum(low), len(low), sum(high), len(high))
+            out.append(ClaimSummary(source, cid, len(decided), _share([p.holds[cid] for p in decided]), along,
+                                    halves))
     return out
 
 
@@ -86,7 +89,11 @@ def _breaks(s: ClaimSummary, top: int = 2) -> str:
     ranked = sorted(((abs(v), k, v) for k, v in s.along.items() if math.isfinite(v) and v != 0), reverse=True)
     if not ranked:
         return "--"
-    return ", ".join(f"`{k}` (holds more {'high' if v > 0 else 'low'}: {v:+.2f})" for _, k, v in ranked[:top])
+    parts = []
+    for _, k, v in ranked[:top]:
+        lo_holds, lo_n, hi_holds, hi_n = s.halves[k]
+        parts.append(f"`{k}` ({v:+.2f}: lower half {lo_holds}/{lo_n}, upper half {hi_holds}/{hi_n})")
+    return ", ".join(parts)
 
 
 def markdown(summaries: list[ClaimSummary], labels: dict[str, str]) -> str:
@@ -100,7 +107,7 @@ def markdown(summaries: list[ClaimSummary], labels: dict[str, str]) -> str:
                 lines.append(f"| ({s.claim}) {TEXTS[s.claim]} | {s.points} | {share} | {_breaks(s)} |")
         lines.append("")
     lines += ["Breaks along: the parameters whose upper and lower halves of the range differ most in the share of "
-              "points where the claim holds (upper minus lower).", ""]
+              "points where the claim holds (upper minus lower), with the points holding / decided in each half.", ""]
     return "\n".join(lines)
 
 
