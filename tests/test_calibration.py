@@ -238,3 +238,10 @@ def test_bad_calibrated_parameters_are_refused_before_writing(tmp_path):
     with pytest.raises(SpaceError, match="gamma_e"):
         write_calibrated(tmp_path / "c.toml", {"gamma_e": 2.0}, [])
     assert not (tmp_path / "c.toml").exists()
+
+
+def test_the_readme_states_the_box_of_the_code():
+    from space_ti.sweep.bounds import BOUNDS, table_lines
+
+    readme = (Path(__file__).resolve().parents[1] / "README.md").read_text()
+    assert "\n".join(table_lines(list(BOUNDS))) in readme, "the README's box table is table_lines(BOUNDS)"
