@@ -93,17 +93,23 @@ def density_gradient(st: ti.template(), b: ti.i32, p, t: ti.i32) -> vec2:
 
 
 @ti.func
-def field_guidance(st: ti.template(), b: ti.i32, i: ti.i32, t: ti.i32) -> vec2:
-    """g_i = w_f unit(-grad D_f) + w_e unit(-grad phi_e) + w_rho unit(-grad rho), world frame (eq. 3).
+def repellent_terms(st: ti.template(), b: ti.i32, i: ti.i32, c: ti.i32, t: ti.i32, attraction) -> vec2:
+    """attraction + w_e unit(-grad phi_e) + w_rho unit(-grad rho) for robot i at cell c, summed in that order.
     The method's choice of terms arrives as effective weights in `params` (zero for an unused term)."""
-    c = cell_of(st, st.pos[b, i])
-    grad, _ = distance_gradient(st.dist, b, c, st.dims[D_W])
-    g = st.params[b, P.w_f] * unit(-grad)
+    g = attraction
     if st.params[b, P.w_e] > 0.0:
         g += st.params[b, P.w_e] * unit(-explore_gradient(st, b, c, t))
     if st.params[b, P.w_rho] > 0.0:
         g += st.params[b, P.w_rho] * unit(-density_gradient(st, b, st.pos[b, i], t))
     return g
+
+
+@ti.func
+def field_guidance(st: ti.template(), b: ti.i32, i: ti.i32, t: ti.i32) -> vec2:
+    """g_i = w_f unit(-grad D_f) + w_e unit(-grad phi_e) + w_rho unit(-grad rho), world frame (eq. 3)."""
+    c = cell_of(st, st.pos[b, i])
+    grad, _ = distance_gradient(st.dist, b, c, st.dims[D_W])
+    return repellent_terms(st, b, i, c, t, st.params[b, P.w_f] * unit(-grad))
 
 
 @ti.func

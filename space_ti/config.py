@@ -14,6 +14,8 @@ from pathlib import Path
 from typing import Any
 
 from space_ti.errors import SpaceError
+from space_ti.methods import OWN_PARAMETERS
+from space_ti.parameters import param as _p
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -21,17 +23,10 @@ else:  # pragma: no cover
     import tomli as tomllib
 
 
-def _p(default, unit: str, lo=None, hi=None, *, lo_open=False, hot=False, kernel=False, whole=False,
-       doc: str = ""):
-    """A parameter. `hot`: may change while running, so the kernels read it from the per-environment
-    `params` field; `kernel`: fixed for a run and read by the kernels from `consts`. Either gives it a
-    column there by name (`kernels.state.P` and `C`), so declaring it here is all a kernel needs."""
-    return field(default=default, metadata=dict(unit=unit, lo=lo, hi=hi, lo_open=lo_open, hot=hot, kernel=kernel,
-                                                whole=whole, doc=doc))
-
-
 @dataclass(frozen=True)
-class SimConfig:
+class SharedConfig:
+    """The parameters every method shares; `SimConfig` adds those each method declares beside itself."""
+
     # Robot: the ARGoS foot-bot.
     robot_radius: float = _p(0.085, "m", 0.01, 1.0, kernel=True, doc="foot-bot body radius")
     wheel_base: float = _p(0.14, "m", 0.01, 2.0, kernel=True, doc="foot-bot inter-wheel distance")
@@ -56,12 +51,6 @@ class SimConfig:
     density_cell: float = _p(0.5, "m", 0.02, 5.0, kernel=True,
                              doc="cell of the density grid: the scale at which crowding is counted")
     field_period: float = _p(1.0, "s", 0.0, 100.0, lo_open=True, doc="T_f, the period of the frontier-distance BFS")
-    # Baseline parameters (used only by their method).
-    w_t: float = _p(1.0, "1", 0.0, 100.0, hot=True, doc="lane: handed tangential (right-sidestep) weight")
-    walk_persistence: float = _p(0.99, "1", 0.0, 0.999, hot=True,
-                                 doc="random: wrapped-Cauchy concentration of the turning angle per tick")
-    alloc_clusters: float = _p(8, "1", 1, 16, whole=True,
-                               doc="alloc: frontier clusters kept per update (the largest; smaller ones merge into the nearest)")
     # World discretisation and metrics.
     cell_size: float = _p(0.1, "m", 0.02, 1.0, kernel=True, doc="occupancy-grid cell edge")
     door_width: float = _p(0.9, "m", 0.2, 5.0, doc="width of doors carved to join isolated free components")
@@ -76,6 +65,11 @@ class SimConfig:
     def __post_init__(self):
         for f in fields(self):
             value = getattr(self, f.name)
+            choices = f.metadata["choices"]
+            if choices:
+                if value not in choices:
+                    raise SpaceError(f"parameter {f.name}: {value!r} is not one of {', '.join(choices)}")
+                continue
             if isinstance(value, bool) or not isinstance(value, (int, float)):
                 raise SpaceError(f"parameter {f.name}: expected a number, got {value!r}")
             value = float(value)
@@ -133,6 +127,21 @@ class SimConfig:
         return cls(**data)
 
 
+def _owned(method: str, declared) -> tuple:
+    """A method's declared parameter as a SimConfig field that names its owner."""
+    kind = str if declared.metadata["choices"] else float
+    return kind, field(default=declared.default, metadata={**declared.metadata, "method": method})
+
+
+SimConfig = dataclasses.make_dataclass(
+    "SimConfig",
+    [(name, *_owned(method, declared)) for method, table in OWN_PARAMETERS.items() for name, declared in table.items()],
+    bases=(SharedConfig,), frozen=True,
+    namespace={"__module__": __name__,
+               "__doc__": "Every parameter of a run: the shared ones, then those each method owns "
+                          "(`space_ti/methods/*_params.py`)."})
+
+
 def names() -> list[str]:
     return [f.name for f in fields(SimConfig)]
 
@@ -145,13 +154,26 @@ def kernel_constant_names() -> list[str]:
     return [f.name for f in fields(SimConfig) if f.metadata["kernel"]]
 
 
-def describe() -> list[tuple[str, float, str, str]]:
-    """(name, default, unit, why) for every parameter, for `space-ti params` and the README."""
-    return [(f.name, f.default, f.metadata["unit"], f.metadata["doc"]) for f in fields(SimConfig)]
+def choice_names() -> list[str]:
+    return [f.name for f in fields(SimConfig) if f.metadata["choices"]]
 
 
-def parse_assignments(items: list[str]) -> dict[str, float]:
-    """``["w_e=0.3", "d_n=0.4"]`` from the command line into a dict of floats."""
+def owner(name: str) -> str:
+    """The method that declares parameter `name`; "" for a shared one."""
+    return SimConfig.__dataclass_fields__[name].metadata["method"]
+
+
+def describe() -> list[tuple[str, float | str, str, str]]:
+    """(name, default, unit, why) for every parameter, for `space-ti params` and the README; a method's own
+    parameter says its method first."""
+    return [(f.name, f.default, f.metadata["unit"],
+             f"{f.metadata['method']}: {f.metadata['doc']}" if f.metadata["method"] else f.metadata["doc"])
+            for f in fields(SimConfig)]
+
+
+def parse_assignments(items: list[str]) -> dict[str, float | str]:
+    """``["w_e=0.3", "lane_base=space"]`` from the command line into a dict of floats (a choice parameter's
+    value stays a name, which SimConfig checks)."""
     out: dict[str, float] = {}
     for item in items:
         key, sep, raw = item.partition("=")
@@ -160,6 +182,9 @@ def parse_assignments(items: list[str]) -> dict[str, float]:
             raise SpaceError(f"--set {item!r}: expected key=value")
         if key not in names():
             raise SpaceError(f"--set {item!r}: unknown configuration key {key!r}")
+        if key in choice_names():
+            out[key] = raw.strip()
+            continue
         try:
             out[key] = float(raw)
         except ValueError:

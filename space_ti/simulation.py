@@ -14,7 +14,7 @@ from space_ti.config import SimConfig
 from space_ti.errors import SpaceError
 from space_ti.layout import bucket_size, density_grid, layout_of
 from space_ti.maps import place_robots
-from space_ti.methods import method_class
+from space_ti.methods import configured, method_class
 from space_ti.scenes import Scene
 
 class Simulation:
@@ -31,7 +31,7 @@ class Simulation:
         from space_ti.kernels import state as S
 
         self.scene = scene
-        self.config = config or SimConfig()
+        self.config = configured(scene.method, config or SimConfig())
         self.seeds = [int(s) for s in (seeds if seeds is not None else [seed])]
         if not self.seeds:
             raise SpaceError("seeds: need at least one seed")
@@ -47,7 +47,7 @@ class Simulation:
         self.max_ticks = cfg.max_ticks
         self.record_chunk = capacity.RECORD_CHUNK if record else 0
         self.method_cls = method_class(scene.method)
-        key = capacity.state_key(B, N, (H, W), cfg, scene.method, record)
+        key = capacity.state_key(B, N, (H, W), cfg, self.method_cls.name, record)
         robot_cap, cells, density_cells = key[1:4]
         own = self.method_cls.field_bytes(B, robot_cap, cells)
         need = capacity.field_bytes(B, robot_cap, cells, disk.shape[0], self.max_ticks, self.record_chunk) + own

@@ -1,4 +1,4 @@
-"""`space-ti methods`: the registry, with each method's description and parameters."""
+"""`space-ti methods`: the registry, with each method's description, parameters and readings."""
 
 from space_ti.config import SimConfig
 
@@ -8,11 +8,17 @@ def register(sub) -> None:
     p.set_defaults(func=main)
 
 
+def _shown(value) -> str:
+    return value if isinstance(value, str) else f"{value:g}"
+
+
 def main(args) -> int:
-    from space_ti.methods import REGISTRY
+    from space_ti.methods import REGISTRY, readings
 
     defaults = SimConfig()
     for name, cls in REGISTRY.items():
-        params = ", ".join(f"{k}={getattr(defaults, k):g}" for k in cls.parameters) or "-"
+        params = ", ".join(f"{k}={_shown(getattr(defaults, k))}" for k in cls.parameters) or "-"
         print(f"{name:9s} {cls.description}\n{'':9s} parameters: {params}")
+        if readings(name):
+            print(f"{'':9s} readings: {', '.join(f'{name}+{r}' for r in readings(name))}")
     return 0

@@ -12,7 +12,7 @@ def register(sub) -> None:
 
 def main(args) -> int:
     hot = set(hot_names())
-    rows = [HEADER] + [(name, f"{default:g}", unit, "yes" if name in hot else "", doc)
+    rows = [HEADER] + [(name, default if isinstance(default, str) else f"{default:g}", unit, "yes" if name in hot else "", doc)
                        for name, default, unit, doc in describe()]
     widths = [max(len(row[i]) for row in rows) for i in range(len(HEADER) - 1)]
     for row in rows:

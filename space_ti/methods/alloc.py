@@ -9,7 +9,8 @@ Every T_f ticks, right after the D_f wavefront:
 4. robot i ranks cluster f by the number of other robots strictly closer to f (path distance) and takes
    the lowest rank, then its own smaller distance, then the lower cluster id.
 Between updates a robot descends its cluster's field, w_f unit(-grad D_cluster), in place of D_f; with no
-reachable cluster it falls back to D_f. The explore and density terms stay off (w_e = w_rho = 0).
+reachable cluster it falls back to D_f. To either it adds the explore and density terms that `alloc_base`
+keeps (none by default: w_e = w_rho = 0).
 
 All of it runs inside the tick kernel, serially per environment like D_f itself: one environment's
 update costs (1 + K) wavefronts over the known map plus an N^2 K rank count.
@@ -19,15 +20,17 @@ import numpy as np
 import taichi as ti
 
 from space_ti.config import SimConfig
-from space_ti.kernels.control import distance_gradient, field_guidance, rim_distance, unit
+from space_ti.kernels.control import distance_gradient, field_guidance, repellent_terms, rim_distance, unit
 from space_ti.kernels.frontier import nearer, traversable, wavefront
 from space_ti.kernels.sensing import cell_of
 from space_ti.kernels.state import D_H, D_ROBOTS, D_W, FAR, NEIGHBOURS4, P
+from space_ti.methods.alloc_params import PARAMETERS
 from space_ti.methods.base import Method
+from space_ti.methods.bases import BASES
 
 # Distance fields allocated per environment: as many as `alloc_clusters` may ask for, which then picks how
 # many are used, so its value can change between runs (the state pool keys on shape, not configuration).
-MAX_CLUSTERS = int(SimConfig.__dataclass_fields__["alloc_clusters"].metadata["hi"])
+MAX_CLUSTERS = int(PARAMETERS["alloc_clusters"].metadata["hi"])
 # Bytes per map cell per environment: K_MAX distance fields, the cluster labels and the queue.
 BYTES_PER_CELL = 4 * (MAX_CLUSTERS + 2)
 
@@ -48,8 +51,10 @@ def unlabelled(st: ti.template(), b: ti.i32, grid: ti.template(), row: ti.i32, v
 class Alloc(Method):
     name = "alloc"
     description = "MinPos allocation: descend the distance field of the frontier cluster where the robot ranks best"
-    parameters = ("w_f", "alloc_clusters")
-    uses = ("w_f",)
+    parameters = ("w_f", "alloc_clusters", "alloc_base")
+
+    def terms(self, config: SimConfig) -> tuple[str, ...]:
+        return BASES[config.alloc_base]
 
     @classmethod
     def field_bytes(cls, envs: int, robots: int, cells: int) -> int:
@@ -204,9 +209,10 @@ class Alloc(Method):
         g = ti.math.vec2(0.0, 0.0)
         follow = 0
         if k >= 0:
-            grad, d0 = distance_gradient(self.cdist, b * MAX_CLUSTERS + k, cell_of(st, st.pos[b, i]), st.dims[D_W])
+            c = cell_of(st, st.pos[b, i])
+            grad, d0 = distance_gradient(self.cdist, b * MAX_CLUSTERS + k, c, st.dims[D_W])
             if d0 < FAR:
-                g = st.params[b, P.w_f] * unit(-grad)
+                g = repellent_terms(st, b, i, c, t, st.params[b, P.w_f] * unit(-grad))
                 follow = 1
         if follow == 0:
             g = field_guidance(st, b, i, t)

@@ -30,10 +30,15 @@ class Method:
         cells (capacities), counted against the memory budget before any is allocated."""
         return 0
 
+    def terms(self, config: SimConfig) -> tuple[str, ...]:
+        """The weights of the field terms this run keeps."""
+        return self.uses
+
     def weights(self, config: SimConfig) -> dict:
         """Effective values of the hot parameters that depend on the method, by name."""
         w = {"w_f": config.w_f, "w_e": config.w_e, "w_rho": config.w_rho, "w_t": 0.0}
-        return {k: (v if k in self.uses else 0.0) for k, v in w.items()}
+        kept = self.terms(config)
+        return {k: (v if k in kept else 0.0) for k, v in w.items()}
 
     def destroy(self) -> None:
         """Free fields the method allocated itself; the state pool calls this when it evicts a state."""

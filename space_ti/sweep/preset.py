@@ -93,9 +93,10 @@ class Task:
     def state_key(self) -> tuple:
         """Tasks with equal keys reuse one worker's fields and compiled kernels (see capacity.state_key)."""
         from space_ti.capacity import state_key
+        from space_ti.methods import method_class
 
         return state_key(len(self.runs), self.robots, self.grid_shape, SimConfig.from_dict(self.config, "task"),
-                         self.method)
+                         method_class(self.method).name)
 
     def to_dict(self) -> dict:
         return {"dataset": self.dataset, "map_spec": self.map_spec, "map_path": self.map_path,
@@ -265,20 +266,22 @@ def expand(preset: Preset, maps_dir: Path, where: dict[str, set[str]] | None = N
            batch_seeds: int | None = None) -> list[Task]:
     """The preset's tasks, ordered by (map, N, method); the runner regroups them by state key. Loads every
     map once, for its content hash and grid size, and to fail early."""
-    from space_ti.methods import method_names
+    from space_ti.methods import configured, method_names, variant_names
     from space_ti.scenes import make_plan
 
     where = where or {}
     batch = batch_seeds or preset.batch_seeds
     methods = [m for m in preset.methods if _selected(where, "method", m)]
-    unknown = [m for m in methods if m not in method_names()]
+    unknown = [m for m in methods if m not in method_names() + variant_names()]
     if unknown:
         raise SpaceError(f"{preset.source}: method {unknown[0]!r} is not available in this build "
-                         f"(registered: {', '.join(method_names())}; exclude it with --where method=...)")
+                         f"(registered: {', '.join(method_names())}, and the readings "
+                         f"{', '.join(variant_names())}; exclude it with --where method=...)")
     robots = [n for n in preset.robots if _selected(where, "robots", n)]
     seeds = [s for s in preset.seeds if _selected(where, "seed", s)]
     cfg = preset.config
-    config = cfg.to_dict()
+    # A variant's reading is part of its configuration, so of its key and its stored config.
+    config = {m: configured(m, cfg).to_dict() for m in methods}
     tasks: list[Task] = []
     layouts: dict = {}
     for spec in map_specs(preset, maps_dir):
@@ -289,11 +292,11 @@ def expand(preset: Preset, maps_dir: Path, where: dict[str, set[str]] | None = N
         for n in robots:
             scene = planned_scene_hash(plan, cfg, n, layouts)
             for method in methods:
-                runs = [Run(run_key(plan.content_hash, scene, method, n, s, config), spec, method, n, s)
+                runs = [Run(run_key(plan.content_hash, scene, method, n, s, config[method]), spec, method, n, s)
                         for s in seeds]
                 for i in range(0, len(runs), batch):
                     tasks.append(Task(preset.dataset, spec, path, preset.map_scale if path else 1.0, plan.name,
-                                      plan.content_hash, scene, method, n, config, plan.occ.shape,
+                                      plan.content_hash, scene, method, n, config[method], plan.occ.shape,
                                       runs[i:i + batch]))
     if not tasks:
         raise SpaceError(f"{preset.source}: --where selects no runs")

@@ -1,0 +1,14 @@
+"""The field terms of eq. 3 a method can build on, by reading. The paper defines frontier, MMPF and SPACE
+by these terms, and adds MinPos allocation "to the field" and the lane rule "to the reactive layer"
+without saying on which terms; `alloc_base` and `lane_base` choose. Taichi-free."""
+
+from space_ti.parameters import param
+
+BASES = {"frontier": ("w_f",), "density": ("w_f", "w_rho"), "space": ("w_f", "w_e", "w_rho")}
+
+
+def base_param(method: str, what: str):
+    """The parameter choosing the field terms `method` keeps beside `what`, its own part."""
+    return param("frontier", "-", choices=tuple(BASES),
+                 doc=f"field terms kept beside {what}: frontier (D_f only), density (D_f and density, MMPF's) "
+                     f"or space (all three, SPACE's); the method `{method}+space` sets it")
