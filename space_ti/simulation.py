@@ -26,12 +26,12 @@ class Simulation:
     def __init__(self, scene: Scene, config: SimConfig | None = None, seed: int = 1, *,
                  seeds: list[int] | None = None, record: bool = False, threads: int | None = None,
                  stop_at_target: bool = True):
+        self.config = configured(scene.method, config or SimConfig())  # a contradiction fails before ti.init
         runtime.init(threads)
         import taichi as ti  # noqa: F401  (after init)
         from space_ti.kernels import state as S
 
         self.scene = scene
-        self.config = configured(scene.method, config or SimConfig())
         self.seeds = [int(s) for s in (seeds if seeds is not None else [seed])]
         if not self.seeds:
             raise SpaceError("seeds: need at least one seed")

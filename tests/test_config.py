@@ -63,6 +63,31 @@ def test_a_pure_number_out_of_range_names_no_unit_and_a_length_does():
     assert str(length.value) == "parameter d_n: 20.0 is outside (0.0, 10.0] m"
 
 
+def test_a_method_declares_its_own_parameters_and_the_listing_names_it(capsys):
+    from space_ti.cli import main
+    from space_ti.config import owner
+    from space_ti.methods import OWN_PARAMETERS
+
+    owned = {name: method for method, table in OWN_PARAMETERS.items() for name in table}
+    assert owned == {"w_t": "lane", "lane_base": "lane", "walk_persistence": "random", "alloc_clusters": "alloc",
+                     "alloc_base": "alloc"}
+    assert all(owner(name) == method for name, method in owned.items()) and owner("w_n") == ""
+    assert "w_t" in hot_names() and SimConfig(w_t=0.5).w_t == 0.5
+    assert main(["params"]) == 0
+    lines = {line.split()[0]: line for line in capsys.readouterr().out.splitlines()[1:]}
+    assert "lane: handed tangential" in lines["w_t"] and "alloc: field terms kept" in lines["alloc_base"]
+
+
+def test_a_choice_parameter_takes_a_name_from_toml_and_set(tmp_path):
+    assert parse_assignments(["lane_base=space", "w_t=0.5"]) == {"lane_base": "space", "w_t": 0.5}
+    toml = tmp_path / "sim.toml"
+    toml.write_text('[sim]\nalloc_base = "density"\n')
+    assert load_config(toml, {"lane_base": "space"}).to_dict() == {**SimConfig().to_dict(), "alloc_base": "density",
+                                                                   "lane_base": "space"}
+    with pytest.raises(SpaceError, match=r"^parameter lane_base: 'sideways' is not one of frontier, density, space$"):
+        SimConfig(lane_base="sideways")
+
+
 def test_params_is_a_table_with_a_header_and_aligned_columns(capsys):
     from space_ti.cli import main
 

@@ -146,6 +146,23 @@ def test_expansion_keys_and_where(tmp_path):
     assert len({t.scene_hash for t in tasks if t.robots == 8} | {t.scene_hash for t in tasks if t.robots == 16}) == 2
 
 
+def test_a_reading_is_its_own_method_with_its_own_key_and_config(tmp_path):
+    preset = load_preset(str(tiny(tmp_path, "r", methods=("lane", "lane+space", "alloc+density"), seeds=1, batch=1)))
+    tasks = {t.method: t for t in expand(preset, MAPS)}
+    assert tasks["lane"].config["lane_base"] == "frontier" and tasks["lane+space"].config["lane_base"] == "space"
+    assert tasks["alloc+density"].config["alloc_base"] == "density"
+    assert len({t.runs[0].key for t in tasks.values()}) == 3
+    # A reading shares its method's state and compiled kernels.
+    assert tasks["lane"].state_key == tasks["lane+space"].state_key
+
+
+def test_readings_presets_take_the_maps_of_the_paper_presets():
+    for paper, readings in (("paper-houseexpo", "readings-houseexpo"), ("paper-kth", "readings-kth")):
+        p, r = load_preset(paper), load_preset(readings)
+        assert (r.maps, r.map_scale, r.config) == (p.maps, p.map_scale, p.config)
+        expand(r, MAPS, parse_where(["map=" + Path(r.maps[0]).stem, "N=64", "seed=1"]))  # every method is known
+
+
 def test_keys_follow_the_processed_scene_not_only_the_map_file(tmp_path, monkeypatch):
     """Door carving, the start cell and placement are code, not file content: a change to any of them must
     change every key it touches, although the map file, its hash and the parameters stay the same."""
