@@ -100,6 +100,28 @@ def test_lane_is_frontier_plus_the_tangential_term():
     assert run_metrics("lane", COVER.replace(w_t=0.0)) == run_metrics("frontier")
 
 
+@pytest.mark.parametrize("reading, terms", [("frontier", ("w_f",)), ("density", ("w_f", "w_rho")),
+                                            ("space", ("w_f", "w_e", "w_rho"))])
+def test_a_reading_keeps_its_field_terms_beside_the_method(reading, terms):
+    cfg = SimConfig(w_f=0.7, w_e=0.3, w_rho=0.2, w_t=0.4)
+    full = {"w_f": 0.7, "w_e": 0.3, "w_rho": 0.2}
+    kept = {k: (v if k in terms else 0.0) for k, v in full.items()}
+    assert REGISTRY["lane"](None).weights(cfg.replace(lane_base=reading)) == {**kept, "w_t": 0.4}
+    alloc = REGISTRY["alloc"].__new__(REGISTRY["alloc"])  # weights need no fields
+    assert alloc.weights(cfg.replace(alloc_base=reading)) == {**kept, "w_t": 0.0}
+
+
+def test_a_variant_is_its_method_with_the_reading_set():
+    sim = Simulation(Scene(small_building(), "lane+space", ROBOTS), COVER.replace(w_t=0.0), seed=3)
+    assert sim.config.lane_base == "space" and isinstance(sim.method, Lane)
+    sim.close()
+    # Without its own term, each reading of lane and alloc is the field method with the same terms.
+    assert run_metrics("lane+space", COVER.replace(w_t=0.0)) == run_metrics("space")
+    assert run_metrics("alloc+density", COVER.replace(alloc_clusters=1)) == run_metrics("mmpf")
+    with pytest.raises(SpaceError, match="sets lane_base = space, but the configuration says density"):
+        Simulation(Scene(small_building(), "lane+space", ROBOTS), COVER.replace(lane_base="density"))
+
+
 @ti.data_oriented
 class HeadOnLane(Lane):
     """Lane's weights with a fixed guidance: robot 0 wants +x, robot 1 wants -x."""
@@ -140,6 +162,49 @@ def test_lane_passes_right_to_right(monkeypatch):
     for offset in (0.04, -0.04):
         y0, y1 = crossing(monkeypatch, 1.0, offset)
         assert y0 < -0.1 and y1 > 0.1, f"offset {offset}: passed at y = {y0:.3f}, {y1:.3f}"
+
+
+def hall() -> FloorPlan:
+    occ = np.ones((20, 160), np.uint8)
+    occ[5:15, 5:155] = 0  # 15 m x 1 m, y in [0.5, 1.5]
+    return FloorPlan("hall", occ, 0.1, "test", 0, "hall")
+
+
+def head_on_contacts(monkeypatch, w_t: float, per_stream: int = 12, ticks: int = 700) -> tuple[int, int]:
+    """Two streams of `per_stream` robots, two abreast, start at the ends of a 15 m x 1 m hall with guidance
+    toward the opposite end. Returns (head-on, all) contact pair-ticks, classified as the contact anatomy
+    classifies them: a contact pair is jammed when both speeds are below 0.25 x wheel_speed, and head-on
+    when not jammed and cos(theta_i - theta_j) < -cos(45 deg)."""
+    monkeypatch.setitem(REGISTRY, HeadOnLane.name, HeadOnLane)
+    cfg = SimConfig(w_t=w_t, max_time=100.0)
+    n = 2 * per_stream
+    sim = Simulation(Scene(hall(), HeadOnLane.name, n), cfg, seed=1, stop_at_target=False)
+    pos, theta = np.zeros((n, 2)), np.zeros(n)
+    for k in range(per_stream):  # HeadOnLane drives even robots +x, odd ones -x
+        pos[2 * k] = (1.0 + 0.45 * (k // 2), 0.8 + 0.4 * (k % 2))
+        pos[2 * k + 1] = (14.0 - 0.45 * (k // 2), 0.8 + 0.4 * (k % 2))
+        theta[2 * k + 1] = np.pi
+    sim.set_poses(pos, theta)
+    reach = 2 * cfg.robot_radius + cfg.contact_clearance
+    i, j = np.triu_indices(n, 1)
+    head_on = contacts = 0
+    for _ in range(ticks):
+        sim.step(1)
+        p, h = sim.positions(), sim.headings()
+        speed = np.hypot(*sim.state.vel.to_numpy()[0, :n].T)
+        touching = np.hypot(*(p[i] - p[j]).T) < reach
+        jammed = (speed[i] < 0.25 * cfg.wheel_speed) & (speed[j] < 0.25 * cfg.wheel_speed)
+        head_on += int((touching & ~jammed & (np.cos(h[i] - h[j]) < -np.cos(np.pi / 4))).sum())
+        contacts += int(touching.sum())
+    sim.close()
+    return head_on, contacts
+
+
+def test_lanes_cut_head_on_contacts_of_opposing_streams(monkeypatch):
+    off, _ = head_on_contacts(monkeypatch, 0.0)
+    on, _ = head_on_contacts(monkeypatch, 1.0)
+    assert off >= 20, f"the staged streams should meet head-on without lanes, got {off} pair-ticks"
+    assert 3 * on <= off, f"lanes on: {on} head-on pair-ticks, off: {off}"
 
 
 def test_lane_without_tangential_term_has_no_hand(monkeypatch):
@@ -200,6 +265,37 @@ def test_alloc_splits_robots_that_frontier_sends_together():
     far, near = first[r], first[1 - r]
     assert dist[far, cells[r]] < dist[far, cells[1 - r]]
     assert dist[far, cells[r]] > dist[near, cells[r]] and dist[far, cells[1 - r]] > dist[near, cells[1 - r]]
+
+
+def two_rooms() -> FloorPlan:
+    """A corridor, y in [1, 2], x in [1, 15], with a room up an arm at each end and a wider chamber at x in
+    [4, 6] where the swarm starts: nearer the left room (about 4 m) than the right one (about 10 m). The
+    10 m sensing radius shows the whole corridor at once, so the rooms' doorways are the two frontiers."""
+    occ = np.ones((60, 170), np.uint8)
+    occ[10:20, 10:150] = 0
+    occ[4:26, 40:60] = 0
+    occ[10:55, 10:20] = 0
+    occ[10:55, 140:150] = 0
+    return FloorPlan("two-rooms", occ, 0.1, "test", 0, "two-rooms")
+
+
+def two_rooms_dx(method: str, clusters: int) -> np.ndarray:
+    """Each of 8 robots' x displacement after 15 s."""
+    cfg = SimConfig(sensing_radius=10.0, max_time=60.0, alloc_clusters=clusters)
+    sim = Simulation(Scene(two_rooms(), method, 8), cfg, seed=1)
+    start = sim.positions()[:, 0].copy()
+    sim.step(150)
+    dx = sim.positions()[:, 0] - start
+    sim.close()
+    return dx
+
+
+@pytest.mark.parametrize("method", ["alloc", "alloc+density"])
+def test_alloc_splits_a_swarm_between_two_frontiers(method):
+    near = two_rooms_dx(method, 1)  # one cluster: the frontier planner
+    assert (near < -0.5).all(), f"frontier should send the whole swarm to the nearer room, moved {near}"
+    split = two_rooms_dx(method, 8)
+    assert (split > 1.0).sum() >= 3 and (split < -1.0).sum() >= 3, f"moved {split}"
 
 
 def test_alloc_refuses_cluster_fields_beyond_memory(monkeypatch):
