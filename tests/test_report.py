@@ -16,7 +16,8 @@ from hypothesis import strategies as st
 from scipy import stats
 
 from space_ti.sweep.db import Store, result_row
-from space_ti.sweep.report import build, flagged, markdown, write_report
+from space_ti.errors import SpaceError
+from space_ti.sweep.report import as_readings, build, flagged, markdown, write_report
 from space_ti.sweep.stats import WILCOXON_ZERO_METHOD, paired_t_test, summarize, t_quantile, wilcoxon_signed_rank
 
 
@@ -121,6 +122,23 @@ def row(method, n, map_name, seed, rate, t_cov, ticks=None):
     result = {"key": f"{method}-{n}-{map_name}-{seed}", "seed": seed, "status": "ok", "metrics": metrics,
               "robot_ticks": 1}
     return result_row(task, "test", result, {"space_ti": "t"})
+
+
+def test_a_reading_is_reported_as_its_method_and_is_no_other_configuration():
+    def reading(method, base_key, base, rate):
+        r = row(method, 64, "a", 1, rate, 900)
+        return {**r, "config": json.dumps({"max_time": 1500.0, base_key: base})}
+
+    rows = fixed_rows() + [reading("lane", "lane_base", "frontier", 0.5), reading("lane+space", "lane_base", "space", 0.2),
+                           reading("alloc+density", "alloc_base", "density", 0.3)]
+    (ds,) = build(rows)["datasets"]
+    assert ds["methods"] == ["frontier", "mmpf", "lane", "space", "alloc+density", "lane+space"]
+    assert ds["configurations"] == 1, "a reading is a method, not another parameter set"
+    (ds,) = build(as_readings(rows, ["lane+space"]))["datasets"]
+    assert ds["methods"] == ["frontier", "mmpf", "lane", "space", "alloc+density"]
+    assert ds["rows"][1]["methods"]["lane"]["contact_rate"]["mean"] == pytest.approx(0.2)
+    with pytest.raises(SpaceError, match="one reading per method"):
+        as_readings(rows, ["lane+space", "lane+density"])
 
 
 def test_table_numbers_by_hand():

@@ -11,13 +11,17 @@ def register(sub) -> None:
     p = sub.add_parser("report", help="Table I and Fig. 1 from a sweep's results database")
     p.add_argument("db", metavar="results.sqlite", help="database written by `space-ti sweep`")
     p.add_argument("-o", "--out", default="report", metavar="DIR", help="output folder (default ./report)")
+    p.add_argument("--readings", metavar="M+R,...",
+                   help="report these readings (e.g. alloc+density,lane+space) as their methods, in Table I and the "
+                        "claims, leaving out the method's other readings; default: every method name as stored")
     p.set_defaults(func=main)
 
 
-def report(db: str, out: str) -> dict[str, Path]:
+def report(db: str, out: str, readings: str | None = None) -> dict[str, Path]:
+    from space_ti.config import parse_list
     from space_ti.sweep.claims import claim_lines
     from space_ti.sweep.db import Store
-    from space_ti.sweep.report import write_report
+    from space_ti.sweep.report import as_readings, write_report
 
     out_dir = Path(out)
     if out_dir.exists() and not out_dir.is_dir():
@@ -25,6 +29,8 @@ def report(db: str, out: str) -> dict[str, Path]:
     with Store(db, create=False) as store:
         rows = store.rows("ok")
         failed = store.count("failed")
+    if readings is not None:
+        rows = as_readings(rows, parse_list(readings, "--readings", kind="method readings"))
     if not rows:
         raise SpaceError(f"{db}: holds no finished runs to report")
     out_dir.mkdir(parents=True, exist_ok=True)
@@ -39,5 +45,5 @@ def report(db: str, out: str) -> dict[str, Path]:
 
 
 def main(args) -> int:
-    report(args.db, args.out)
+    report(args.db, args.out, args.readings)
     return 0

@@ -17,6 +17,7 @@ from collections import defaultdict
 from pathlib import Path
 
 from space_ti.config import SimConfig
+from space_ti.errors import SpaceError
 from space_ti.io import atomic_path, write_json
 from space_ti.sweep.claims import Claim, check_claims, claim_lines
 from space_ti.sweep.stats import WILCOXON_ZERO_METHOD, paired_t_test, summarize, wilcoxon_signed_rank
@@ -34,6 +35,33 @@ def _method_order(methods) -> list[str]:
 
 def _t_cov(row: dict) -> float:
     return float(row["ticks"] if row["censored"] else row["t_cov"])
+
+
+def as_readings(rows: list[dict], readings: list[str]) -> list[dict]:
+    """The rows with each named reading (`alloc+density`) reported as its method (`alloc`), in Table I's
+    column and the claims, and every other reading of that method, plain name included, left out."""
+    from space_ti.methods import method_class
+
+    chosen = {method_class(r).name: r for r in readings}
+    if len(chosen) != len(readings):
+        raise SpaceError(f"--readings {','.join(readings)}: one reading per method")
+    out = []
+    for row in rows:
+        method = row["method"].partition("+")[0]
+        if method not in chosen:
+            out.append(row)
+        elif row["method"] == chosen[method]:
+            out.append({**row, "method": method})
+    return out
+
+
+def _shared_config(stored: str) -> str:
+    """A stored configuration without the readings of the methods: `lane+space` differs from `lane` by its
+    lane_base, as a method differs from another, not as a parameter set does."""
+    from space_ti.methods import method_names, readings
+
+    keys = {f"{m}_base" for m in method_names() if readings(m)}
+    return json.dumps({k: v for k, v in json.loads(stored).items() if k not in keys}, sort_keys=True)
 
 
 def flagged(row: dict) -> bool:
@@ -87,7 +115,7 @@ def build(rows: list[dict]) -> dict:
         ds_rows = [r for r in rows if r["dataset"] == ds]
         methods = _method_order({r["method"] for r in ds_rows})
         entry = {"dataset": ds, "maps": sorted({r["map"] for r in ds_rows}), "seeds": sorted({r["seed"] for r in ds_rows}),
-                 "methods": methods, "configurations": len({r["config"] for r in ds_rows}), "rows": []}
+                 "methods": methods, "configurations": len({_shared_config(r["config"]) for r in ds_rows}), "rows": []}
         for n in sorted({r["robots"] for r in ds_rows}):
             row = {"N": n, "methods": {}}
             for m in methods:
