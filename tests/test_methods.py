@@ -91,13 +91,13 @@ def test_random_ignores_the_frontier_field():
 
 
 # ------------------------------------------------------------------------------------------- lane
-def test_lane_is_frontier_plus_the_tangential_term():
-    cfg = SimConfig(w_f=0.7, w_t=0.3)
+def test_lane_on_frontier_is_frontier_plus_the_tangential_term():
+    cfg = SimConfig(w_f=0.7, w_t=0.3, lane_base="frontier")
     lane = REGISTRY["lane"](None).weights(cfg)
     assert lane == {"w_f": 0.7, "w_e": 0.0, "w_rho": 0.0, "w_t": 0.3}
     assert REGISTRY["frontier"](None).weights(cfg)["w_t"] == 0.0
     # With the tangential term off, lane is the frontier planner, bit for bit.
-    assert run_metrics("lane", COVER.replace(w_t=0.0)) == run_metrics("frontier")
+    assert run_metrics("lane+frontier", COVER.replace(w_t=0.0)) == run_metrics("frontier")
 
 
 @pytest.mark.parametrize("reading, terms", [("frontier", ("w_f",)), ("density", ("w_f", "w_rho")),
@@ -231,9 +231,9 @@ FORK = SimConfig(sensing_radius=4.0, max_time=60.0)
 
 
 def fork_run(clusters: int):
-    """Each robot's x displacement after 6 s under alloc, its assignment at tick 0 and at the end, the
+    """Each robot's x displacement after 6 s under alloc on bare D_f, its assignment at tick 0 and at the end, the
     clusters' distance fields and the start positions."""
-    sim = Simulation(Scene(fork(), "alloc", 2), FORK.replace(alloc_clusters=clusters), seed=1)
+    sim = Simulation(Scene(fork(), "alloc+frontier", 2), FORK.replace(alloc_clusters=clusters), seed=1)
     start = sim.positions().copy()
     first = sim.method.assignment().copy()
     dist = sim.method.cluster_distance()
@@ -244,9 +244,9 @@ def fork_run(clusters: int):
     return dx, first, last, dist, start
 
 
-def test_alloc_with_one_cluster_is_the_frontier_planner():
+def test_alloc_on_frontier_with_one_cluster_is_the_frontier_planner():
     # One kept cluster absorbs every other, so its field is D_f: the same run, bit for bit.
-    assert run_metrics("alloc", COVER.replace(alloc_clusters=1)) == run_metrics("frontier")
+    assert run_metrics("alloc+frontier", COVER.replace(alloc_clusters=1)) == run_metrics("frontier")
 
 
 def test_alloc_splits_robots_that_frontier_sends_together():
@@ -290,7 +290,7 @@ def two_rooms_dx(method: str, clusters: int) -> np.ndarray:
     return dx
 
 
-@pytest.mark.parametrize("method", ["alloc", "alloc+density"])
+@pytest.mark.parametrize("method", ["alloc+frontier", "alloc+density"])
 def test_alloc_splits_a_swarm_between_two_frontiers(method):
     near = two_rooms_dx(method, 1)  # one cluster: the frontier planner
     assert (near < -0.5).all(), f"frontier should send the whole swarm to the nearer room, moved {near}"

@@ -147,13 +147,14 @@ def test_expansion_keys_and_where(tmp_path):
 
 
 def test_a_reading_is_its_own_method_with_its_own_key_and_config(tmp_path):
-    preset = load_preset(str(tiny(tmp_path, "r", methods=("lane", "lane+space", "alloc+density"), seeds=1, batch=1)))
+    preset = load_preset(str(tiny(tmp_path, "r", methods=("lane+frontier", "lane+space", "alloc+density"), seeds=1,
+                                  batch=1)))
     tasks = {t.method: t for t in expand(preset, MAPS)}
-    assert tasks["lane"].config["lane_base"] == "frontier" and tasks["lane+space"].config["lane_base"] == "space"
+    assert tasks["lane+frontier"].config["lane_base"] == "frontier" and tasks["lane+space"].config["lane_base"] == "space"
     assert tasks["alloc+density"].config["alloc_base"] == "density"
     assert len({t.runs[0].key for t in tasks.values()}) == 3
     # A reading shares its method's state and compiled kernels.
-    assert tasks["lane"].state_key == tasks["lane+space"].state_key
+    assert tasks["lane+frontier"].state_key == tasks["lane+space"].state_key
 
 
 def test_readings_presets_take_the_maps_of_the_paper_presets():
