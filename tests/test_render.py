@@ -364,8 +364,8 @@ def test_preset_runs_what_exists_and_checks_what_is_named(plan, tmp_path, capsys
     from space_ti.presets import presets
 
     assert {"fig3", "fig4"} == set(presets("figure"))
-    kept, missing = preset_methods(["frontier", "nosuch", "space"])
-    assert kept == ["frontier", "space"] and missing == ["nosuch"]
+    kept, missing = preset_methods(["frontier", "nosuch", "lane+space", "space"])
+    assert kept == ["frontier", "lane+space", "space"] and missing == ["nosuch"]
     # A maps folder holding the procedural building under fig4's map name (same shape: kernels reused).
     rel = read_toml(presets("figure")["fig4"])["figure"]["map"]
     target = tmp_path / "maps" / rel

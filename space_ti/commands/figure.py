@@ -51,9 +51,10 @@ def register(sub) -> None:
 
 def preset_methods(listed: list[str]) -> tuple[list[str], list[str]]:
     """The preset's methods this build has, and those it lacks."""
-    from space_ti.methods import REGISTRY
+    from space_ti.methods import method_names, variant_names
 
-    return [m for m in listed if m in REGISTRY], [m for m in listed if m not in REGISTRY]
+    known = set(method_names() + variant_names())
+    return [m for m in listed if m in known], [m for m in listed if m not in known]
 
 
 def resolve_preset(args):
