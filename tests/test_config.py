@@ -81,9 +81,9 @@ def test_a_method_declares_its_own_parameters_and_the_listing_names_it(capsys):
 def test_a_choice_parameter_takes_a_name_from_toml_and_set(tmp_path):
     assert parse_assignments(["lane_base=space", "w_t=0.5"]) == {"lane_base": "space", "w_t": 0.5}
     toml = tmp_path / "sim.toml"
-    toml.write_text('[sim]\nalloc_base = "density"\n')
-    assert load_config(toml, {"lane_base": "space"}).to_dict() == {**SimConfig().to_dict(), "alloc_base": "density",
-                                                                   "lane_base": "space"}
+    toml.write_text('[sim]\nalloc_base = "space"\n')
+    assert load_config(toml, {"lane_base": "density"}).to_dict() == {**SimConfig().to_dict(), "alloc_base": "space",
+                                                                     "lane_base": "density"}
     with pytest.raises(SpaceError, match=r"^parameter lane_base: 'sideways' is not one of frontier, density, space$"):
         SimConfig(lane_base="sideways")
 

@@ -10,7 +10,7 @@ Every T_f ticks, right after the D_f wavefront:
    the lowest rank, then its own smaller distance, then the lower cluster id.
 Between updates a robot descends its cluster's field, w_f unit(-grad D_cluster), in place of D_f; with no
 reachable cluster it falls back to D_f. To either it adds the explore and density terms that `alloc_base`
-keeps (none by default: w_e = w_rho = 0).
+keeps (by default the density term, MMPF's: w_e = 0).
 
 All of it runs inside the tick kernel, serially per environment like D_f itself: one environment's
 update costs (1 + K) wavefronts over the known map plus an N^2 K rank count.
@@ -50,7 +50,8 @@ def unlabelled(st: ti.template(), b: ti.i32, grid: ti.template(), row: ti.i32, v
 @ti.data_oriented
 class Alloc(Method):
     name = "alloc"
-    description = "MinPos allocation: descend the distance field of the frontier cluster where the robot ranks best"
+    description = ("MinPos allocation: descend the distance field of the frontier cluster where the robot ranks best, "
+                   "with the other field terms of alloc_base")
     parameters = ("w_f", "alloc_clusters", "alloc_base")
 
     def terms(self, config: SimConfig) -> tuple[str, ...]:

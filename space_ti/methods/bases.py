@@ -7,8 +7,8 @@ from space_ti.parameters import param
 BASES = {"frontier": ("w_f",), "density": ("w_f", "w_rho"), "space": ("w_f", "w_e", "w_rho")}
 
 
-def base_param(method: str, what: str):
+def base_param(method: str, what: str, default: str):
     """The parameter choosing the field terms `method` keeps beside `what`, its own part."""
-    return param("frontier", "-", choices=tuple(BASES),
+    return param(default, "-", choices=tuple(BASES),
                  doc=f"field terms kept beside {what}: frontier (D_f only), density (D_f and density, MMPF's) "
                      f"or space (all three, SPACE's); the method `{method}+space` sets it")

@@ -1,4 +1,4 @@
-"""Handed lane formation: field guidance on the terms `lane_base` chooses (bare D_f by default), plus the
+"""Handed lane formation: field guidance on the terms `lane_base` chooses (SPACE's three by default), plus the
 reactive layer's handed tangential term, so two robots closing head-on both sidestep to their own right
 and opposing streams pass right-to-right instead of meeting face to face in a corridor."""
 

@@ -5,5 +5,7 @@ from space_ti.parameters import param
 
 PARAMETERS = {
     "w_t": param(1.0, "1", 0.0, 100.0, hot=True, doc="handed tangential (right-sidestep) weight"),
-    "lane_base": base_param("lane", "the handed tangential term"),
+    # SPACE's terms: the reading whose sweep keeps lane within 25 % of SPACE, as in Table I (README, "The
+    # baselines' readings").
+    "lane_base": base_param("lane", "the handed tangential term", "space"),
 }
