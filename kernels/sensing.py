@@ -81,6 +81,7 @@ def refresh_visibility(st: ti.template(), b: ti.i32, i: ti.i32, c0: ti.i32):
     cy = c0 // W
     cx = c0 - cy * W
     added = 0
+    revealed = st.revealed_n[b]
     for k in range(st.disk_size):
         dy = st.disk[k, 0]
         dx = st.disk[k, 1]
@@ -95,12 +96,15 @@ def refresh_visibility(st: ti.template(), b: ti.i32, i: ti.i32, c0: ti.i32):
             wall = st.occ[c]
             if st.known[b, c] == UNKNOWN:
                 st.known[b, c] = ti.cast(OBSTACLE if wall == 1 else FREE, ti.i8)
+                st.revealed[b, revealed] = c
+                revealed += 1
                 if st.reach[c] == 1:
                     added += 1
             if wall == 0:
                 transparent = 1
         st.scratch[b, k] = ti.cast(transparent, ti.u8)
     st.covered[b] = st.covered[b] + added
+    st.revealed_n[b] = revealed
     n = 0
     for r in range(st.disk_row_count):
         first = st.disk_rows[r, 2]

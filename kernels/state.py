@@ -211,6 +211,10 @@ class SwarmState:
         self.rho_base = place(ti.i32, (B,))
         self.dist = place(ti.i32, (B, cells))
         self.queue = place(ti.i32, (B, cells))
+        # Cells revealed since D_f was last updated (each cell is revealed once per run), then the queue of
+        # the update's lower wave.
+        self.revealed = place(ti.i32, (B, cells))
+        self.revealed_n = place(ti.i32, (B,))
         self.scratch = place(ti.u8, (B, K))
         self.covered = place(ti.i32, (B,))
         self.cover_curve = place(ti.i32, (B, max_ticks + 1))

@@ -15,11 +15,11 @@ import math
 import taichi as ti
 
 from space_ti.kernels import control, metrics, physics, sensing
-from space_ti.kernels.frontier import frontier_bfs
+from space_ti.kernels.frontier import update_frontier_distance
 from space_ti.kernels.neighbours import build_hash
 from space_ti.kernels.pheromone import rebase
 from space_ti.kernels.rng import STREAM_HEADING, STREAM_PLACEMENT, uniform
-from space_ti.kernels.state import C, D_DH, D_DW, D_H, D_ROBOTS, D_W, P, UNKNOWN
+from space_ti.kernels.state import C, D_DH, D_DW, D_H, D_ROBOTS, D_W, FAR, P, UNKNOWN
 
 
 @ti.func
@@ -57,7 +57,7 @@ def deposit(st: ti.template(), method: ti.template(), b: ti.i32, t: ti.i32):
 def fields(st: ti.template(), method: ti.template(), b: ti.i32, t: ti.i32):
     """Every T_f ticks: D_f, then whatever fields the method keeps."""
     if t % ti.cast(st.consts[C.field_period_ticks], ti.i32) == 0:
-        frontier_bfs(st, b)
+        update_frontier_distance(st, b)
         method.update_fields(st, b, t)
 
 
@@ -122,6 +122,7 @@ def clear(st: ti.template()):
     kernel costs start-up time to parse and compile."""
     for b, c in ti.ndrange(st.envs, st.dims[D_W] * st.dims[D_H]):
         st.known[b, c] = ti.cast(UNKNOWN, ti.i8)
+        st.dist[b, c] = FAR  # D_f of a map with nothing known, which the first update starts from
         st.phi_v[b, c] = 0.0
     for b, c in ti.ndrange(st.envs, st.dims[D_DW] * st.dims[D_DH]):
         st.rho_v[b, c] = 0.0
@@ -140,6 +141,7 @@ def clear(st: ti.template()):
         st.phi_base[b] = 0
         st.rho_base[b] = 0
         st.covered[b] = 0
+        st.revealed_n[b] = 0
         st.done[b] = 0
         st.tick[b] = -2  # tick -1 places the robots, tick 0 starts the fields
 

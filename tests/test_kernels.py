@@ -64,7 +64,7 @@ def grid():
 @ti.kernel
 def run_bfs(st: ti.template()):
     for _ in range(1):  # serial, like the tick: a kernel's outermost loops run in parallel
-        frontier_bfs(st, 0)
+        frontier_bfs(st, 0, st.dist, st.queue)
 
 
 def python_bfs(known, cspace):
