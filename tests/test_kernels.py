@@ -18,7 +18,7 @@ from space_ti.kernels import state as S
 runtime.init()
 
 from space_ti.kernels.control import drive  # noqa: E402
-from space_ti.kernels.frontier import frontier_bfs  # noqa: E402
+from space_ti.kernels.frontier import frontier_bfs, update_frontier_distance  # noqa: E402
 from space_ti.kernels.neighbours import build_hash, query_span, row_run  # noqa: E402
 from space_ti.kernels.pheromone import deposit_weight, field_value, rebase_if_due  # noqa: E402
 from space_ti.kernels.physics import resolve_collisions  # noqa: E402
@@ -99,6 +99,75 @@ def test_bfs_distances_match_a_plain_bfs(grid, rng):
         assert (want[(want > 0) & (want < S.FAR)]).size > 0  # distances beyond the sources were checked
 
 
+@ti.kernel
+def run_update(st: ti.template()):
+    for _ in range(1):
+        update_frontier_distance(st, 0)
+
+
+def reveal(st, known, cells):
+    """Reveal `cells` (flat indices) of the true map as sensing does: set them known and list them."""
+    occ = st.occ.to_numpy()[: known.size].reshape(known.shape)
+    flat = known.reshape(-1)
+    flat[cells] = np.where(occ.reshape(-1)[cells] == 1, S.OBSTACLE, S.FREE)
+    st.known.from_numpy(flat.reshape(1, -1))
+    listed = np.zeros((1, st.cells), np.int32)
+    listed[0, : cells.size] = cells
+    st.revealed.from_numpy(listed)
+    st.revealed_n.from_numpy(np.array([cells.size], np.int32))
+    run_update(st)
+
+
+def start_unknown(st, shape):
+    """The state after `clear`: nothing known, D_f FAR everywhere."""
+    known = np.zeros(shape, np.int8)
+    st.known.from_numpy(np.zeros((1, st.cells), np.int8))
+    st.dist.from_numpy(np.full((1, st.cells), S.FAR, np.int32))
+    return known
+
+
+def test_incremental_distances_match_a_plain_bfs_after_every_reveal(grid, rng):
+    """Cells revealed in blobs around random points, as a robot's sensing disk reveals them: after each
+    batch the updated D_f is the plain BFS of the map as now known; some batches raise distances."""
+    occ, st = grid
+    known = start_unknown(st, occ.shape)
+    before = python_bfs(known, 1 - occ)
+    raised = 0
+    ys, xs = np.mgrid[: occ.shape[0], : occ.shape[1]]
+    while (known == S.UNKNOWN).any():
+        cy, cx = rng.integers(0, occ.shape[0]), rng.integers(0, occ.shape[1])
+        blob = ((ys - cy) ** 2 + (xs - cx) ** 2 <= rng.integers(1, 5) ** 2) & (known == S.UNKNOWN)
+        cells = np.flatnonzero(blob)
+        if cells.size == 0:
+            continue
+        reveal(st, known, rng.permutation(cells).astype(np.int32))
+        want = python_bfs(known, 1 - occ)
+        np.testing.assert_array_equal(st.dist.to_numpy()[0, : occ.size].reshape(occ.shape), want)
+        raised += int(((want > before) & (before < S.FAR)).any())
+        before = want
+    assert raised > 5
+
+
+def test_a_frontier_cell_that_stops_being_frontier_raises_the_distances_it_supported():
+    """A corridor explored from inside towards both ends: when its right end turns out to be a dead end,
+    the cells that were nearer the right frontier cell take their distance to the left one."""
+    occ = np.ones((5, 40), np.uint8)
+    occ[2, 1:31] = 0  # a corridor x = 1 ... 30, closed at x = 31
+    st = make_state(occ)
+    known = start_unknown(st, occ.shape)
+
+    def columns(x0, x1):
+        return np.array([y * 40 + x for x in range(x0, x1) for y in (1, 2, 3)], np.int32)
+
+    reveal(st, known, columns(5, 30))
+    d = st.dist.to_numpy()[0, 80:120]
+    assert (d[5], d[29], d[26]) == (0, 0, 3)  # two frontier cells, x = 5 and x = 29
+    reveal(st, known, columns(30, 32))
+    got = st.dist.to_numpy()[0, : occ.size].reshape(occ.shape)
+    np.testing.assert_array_equal(got, python_bfs(known, 1 - occ))
+    assert list(got[2, 26:31]) == [21, 22, 23, 24, 25]
+
+
 # ---------------------------------------------------------------------------------------------- line of sight
 @ti.kernel
 def reveal_from(st: ti.template(), c0: ti.i32):
@@ -143,6 +212,7 @@ def test_line_of_sight(grid, rng):
     free = np.argwhere(occ[13:27, 13:35] == 0) + (13, 13)
     for y, x in free[rng.choice(len(free), 6, replace=False)]:
         st.known.fill(0)
+        st.revealed_n.fill(0)  # as `clear` does: a cell is revealed once per run
         st.scratch.fill(0)
         reveal_from(st, int(y * W + x))
         seen = st.known.to_numpy()[0].reshape(occ.shape) != S.UNKNOWN
@@ -171,6 +241,7 @@ def test_every_cell_with_a_clear_straight_line_is_seen(grid):
     occ, st = grid
     y, x = 20, 14
     st.known.fill(0)
+    st.revealed_n.fill(0)
     st.scratch.fill(0)
     reveal_from(st, int(y * W + x))
     seen = st.known.to_numpy()[0].reshape(occ.shape) != S.UNKNOWN
