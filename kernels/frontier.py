@@ -76,10 +76,13 @@ def frontier_bfs(st: ti.template(), b: ti.i32, grid: ti.template(), queue: ti.te
 # and the frontier changes in two ways: revealed traversable cells with an unknown neighbour join it, and
 # frontier cells whose last unknown neighbour was revealed leave it (no other cell can become frontier).
 # Leaving raises distances, joining lowers them. The raise wave marks every cell whose distance no longer
-# has a supporting neighbour one step nearer a frontier by storing -(d + 1) in place of its old distance d,
-# level by level; the marked and the new cells then take the best distance their unmarked neighbours
-# offer, and a lower wave spreads from them in increasing distance. Integer distances make the result the
-# full BFS exactly, at a cost in the cells that changed, not the map.
+# has a supporting neighbour one step nearer a frontier, level by level; each marked and each new cell is
+# offered one more than the nearest of its unmarked old neighbours, and a lower wave spreads from the
+# offers in increasing distance. Integer distances make the result the full BFS exactly, at a cost in the
+# cells that changed, not the map.
+#
+# While a cell is marked its D_f entry holds, in place of a distance, -(d + 1) for old distance d until the
+# raise wave takes it, then -FAR - offer: negative either way, so no other cell's judgement or offer reads it.
 
 
 @ti.func
@@ -94,12 +97,22 @@ def unsupported(st: ti.template(), b: ti.i32, n: ti.i32, d: ti.i32) -> ti.i32:
 
 
 @ti.func
+def offered(v: ti.i32, d: ti.i32) -> ti.i32:
+    """The offer v lowered by a neighbour at D_f entry d, if that is an unmarked old distance."""
+    out = v
+    if d >= 0 and d < FAR:
+        out = ti.min(v, d + 1)
+    return out
+
+
+@ti.func
 def raise_wave(st: ti.template(), b: ti.i32) -> ti.i32:
     """Mark the frontier cells that stopped being frontier, then every cell whose distance depended on them
-    alone; returns how many, listed in queue[b, :].
+    alone, each with its offer; returns how many, listed in queue[b, :].
 
     The queue holds marked cells in increasing old distance, so when a cell at distance d is taken every
-    cell at distance d that will be marked is marked, and its neighbours at d + 1 can be judged."""
+    cell at distance d that will be marked is marked, its neighbours at d + 1 can be judged, and so all its
+    neighbours are settled and it can be given its offer."""
     W = st.dims[D_W]
     cells = st.dims[D_W] * st.dims[D_H]
     tail = 0
@@ -118,28 +131,19 @@ def raise_wave(st: ti.template(), b: ti.i32) -> ti.i32:
         c = st.queue[b, head]
         head += 1
         d = -st.dist[b, c] - 1
+        offer = FAR
         for k in ti.static(range(4)):
             n = c + ti.static(NEIGHBOURS4[k][0]) + ti.static(NEIGHBOURS4[k][1]) * W
-            if st.dist[b, n] == d + 1 and unsupported(st, b, n, d) == 1:
-                st.dist[b, n] = -(d + 1) - 1
-                st.queue[b, tail] = n
-                tail += 1
+            dn = st.dist[b, n]
+            if dn == d + 1:
+                if unsupported(st, b, n, d) == 1:
+                    dn = -(d + 1) - 1
+                    st.dist[b, n] = dn
+                    st.queue[b, tail] = n
+                    tail += 1
+            offer = offered(offer, dn)
+        st.dist[b, c] = -FAR - offer
     return tail
-
-
-@ti.func
-def offered_distance(st: ti.template(), b: ti.i32, c: ti.i32) -> ti.i32:
-    """0 for a frontier cell, else one more than its nearest unmarked neighbour (FAR: none reached)."""
-    W = st.dims[D_W]
-    v = FAR
-    if is_frontier(st, b, c) == 1:
-        v = 0
-    else:
-        for k in ti.static(range(4)):
-            d = st.dist[b, c + ti.static(NEIGHBOURS4[k][0]) + ti.static(NEIGHBOURS4[k][1]) * W]
-            if d >= 0 and d < FAR:
-                v = ti.min(v, d + 1)
-    return v
 
 
 @ti.func
@@ -181,50 +185,64 @@ def sort_by_distance(st: ti.template(), b: ti.i32, size: ti.i32):
 @ti.func
 def lower_wave(st: ti.template(), b: ti.i32, seeds: ti.i32):
     """Spread distances from the `seeds` cells of queue[b, :] (sorted, nearest first), merged with the
-    wave's own FIFO (in `revealed`, consumed by now) so cells are taken in increasing distance: each cell
+    wave's own FIFO (in `revealed`, free by now) so cells are taken in increasing distance: each cell
     joins the FIFO at most once.
 
-    A seed the wave has lowered meanwhile is also in the FIFO; taken again, it lowers nothing."""
+    A seed the wave lowered after it was sorted is in the FIFO too, and is skipped as a seed."""
     W = st.dims[D_W]
     s, head, tail = 0, 0, 0
+    key = FAR  # the distance the next seed was sorted by
+    if seeds > 0:
+        key = st.dist[b, st.queue[b, 0]]
     while s < seeds or head < tail:
-        # Nested tests: Taichi's `and` and `or` evaluate both sides, and an index past the end is unsafe.
-        seed = 0
+        c, v, seed = 0, 0, 0
         if head == tail:
             seed = 1
-        elif s < seeds:
-            if st.dist[b, st.queue[b, s]] <= st.dist[b, st.revealed[b, head]]:
-                seed = 1
-        c = 0
-        if seed == 1:
-            c = st.queue[b, s]
-            s += 1
         else:
             c = st.revealed[b, head]
-            head += 1
-        v = st.dist[b, c]
-        for k in ti.static(range(4)):
-            n = c + ti.static(NEIGHBOURS4[k][0]) + ti.static(NEIGHBOURS4[k][1]) * W
-            if nearer(st, b, st.dist, b, v, n) == 1:
-                st.revealed[b, tail] = n
-                tail += 1
+            v = st.dist[b, c]
+            if s < seeds and key <= v:
+                seed = 1
+            else:
+                head += 1
+        stale = 0
+        if seed == 1:
+            c = st.queue[b, s]
+            v = st.dist[b, c]
+            stale = ti.cast(v < key, ti.i32)
+            s += 1
+            if s < seeds:
+                key = st.dist[b, st.queue[b, s]]
+        if stale == 0:
+            for k in ti.static(range(4)):
+                n = c + ti.static(NEIGHBOURS4[k][0]) + ti.static(NEIGHBOURS4[k][1]) * W
+                if nearer(st, b, st.dist, b, v, n) == 1:
+                    st.revealed[b, tail] = n
+                    tail += 1
 
 
 @ti.func
 def update_frontier_distance(st: ti.template(), b: ti.i32):
     """D_f of the known map from D_f of the map as it was `revealed_n` revealed cells ago (all FAR after
     `clear`, when every known cell is revealed), equal to `frontier_bfs`."""
-    marked = raise_wave(st, b)
-    pending = marked
+    W = st.dims[D_W]
+    pending = raise_wave(st, b)
     for j in range(st.revealed_n[b]):
         r = st.revealed[b, j]
         if traversable(st, b, r) == 1:
+            offer = 0
+            if is_frontier(st, b, r) == 0:
+                offer = FAR
+                for k in ti.static(range(4)):
+                    offer = offered(offer, st.dist[b, r + ti.static(NEIGHBOURS4[k][0]) + ti.static(NEIGHBOURS4[k][1]) * W])
+            st.dist[b, r] = -FAR - offer
             st.queue[b, pending] = r
             pending += 1
+    # The offers become distances and the finite ones, on the rim of the marked and new cells, the seeds.
     seeds = 0
     for j in range(pending):
         c = st.queue[b, j]
-        v = offered_distance(st, b, c)
+        v = -(st.dist[b, c] + FAR)
         st.dist[b, c] = v
         if v < FAR:
             st.queue[b, seeds] = c
