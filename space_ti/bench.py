@@ -102,6 +102,24 @@ def _stages(sim, ticks: int) -> dict:
     return out
 
 
+def _field_update_ms(sim, ticks: int) -> float | None:
+    """CPU milliseconds one D_f update adds to the tick it runs in: `ticks` ticks launched one by one, the
+    mean of the update ticks (every T_f) less the mean of the others, so the dynamics are the real ones."""
+    import taichi as ti
+
+    period = sim.config.field_period_ticks
+    updates, others = [], []
+    for _ in range(min(ticks, sim.max_ticks - sim.ticks_done)):
+        ti.sync()
+        t = time.process_time()
+        sim.step(1)
+        ti.sync()
+        (updates if sim.tick_of() % period == 0 else others).append(time.process_time() - t)
+    if not updates or not others:
+        return None
+    return (sum(updates) / len(updates) - sum(others) / len(others)) * 1e3
+
+
 def _reference_rate(sim, seconds: float) -> float:
     from space_ti import reference as R
 
@@ -140,6 +158,8 @@ def _measure(spec: dict) -> dict:
         out = {"first_tick_at": first, "robot_ticks_per_s": spec["robots"] * ticks / elapsed,
                "ms_per_tick": elapsed / ticks * 1e3, "ticks": ticks,
                "cpu_robot_ticks_per_s": spec["robots"] * ticks / cpu, "cpu_ms_per_tick": cpu / ticks * 1e3}
+        if spec.get("field_update_ticks"):
+            out["field_update_ms"] = _field_update_ms(sim, spec["field_update_ticks"])
         if spec.get("stages"):
             out["stages_ms"] = _stages(sim, spec["stage_ticks"])
         if spec.get("reference"):
@@ -206,6 +226,8 @@ def suite(quick: bool, log=print) -> dict:
                     spec.update(stages=True, stage_ticks=20 if quick else 50)
                 if threads == 1 and name == maps[0] and n == 256:
                     spec["reference"] = True
+                if threads == 1 and name == maps[0] and n in (16, 256):
+                    spec["field_update_ticks"] = 2000 if quick else 6000
                 r = spawn(spec)
                 r.update(map=name, robots=n, threads=threads)
                 res["throughput"].append(r)
@@ -255,6 +277,8 @@ def _fmt_throughput(r: dict) -> str:
         ref = r["reference_robot_ticks_per_s"]
         line += (f"\n{'':24s}NumPy reference {ref:,.0f} robot-ticks per CPU-s: space-ti is "
                  f"{r['cpu_robot_ticks_per_s'] / ref:.1f}x")
+    if r.get("field_update_ms") is not None:
+        line += f"\n{'':24s}D_f update (every T_f): {r['field_update_ms']:.3f} CPU-ms"
     if "stages_ms" in r:
         s = r["stages_ms"]
         parts = "  ".join(f"{k} {v:.3f}" for k, v in s.items() if k != "launch_ms")

@@ -18,6 +18,12 @@ def _rate_256(res: dict) -> float | None:
     return r["cpu_robot_ticks_per_s"] if r else None
 
 
+def _small_swarm_cost(res: dict) -> float | None:
+    """Per-robot cost of a tick at N = 16 over that at N = 256."""
+    r16, r256 = _throughput(res, 16), _throughput(res, 256)
+    return r256["cpu_robot_ticks_per_s"] / r16["cpu_robot_ticks_per_s"] if r16 and r256 else None
+
+
 def _ratio_4096(res: dict) -> float | None:
     r256, r4096 = _throughput(res, 256), _throughput(res, 4096)
     return r4096["cpu_ms_per_tick"] / r256["cpu_ms_per_tick"] if r256 and r4096 else None
@@ -54,6 +60,8 @@ class Target:
 TARGETS = (
     Target("KTH N=256, 1 thread >= 250,000 robot-ticks/s (per CPU-second)", _rate_256, lambda v: v >= 250_000,
            "{:,.0f}"),
+    Target("KTH N=16: per-robot cost of a tick <= 1.5x N=256 (1 thread, per CPU-second)", _small_swarm_cost,
+           lambda v: v <= 1.5, "{:.2f}x"),
     Target("time per tick N=4096 <= 20x N=256", _ratio_4096, lambda v: v <= 20, "{:.1f}x"),
     Target(">= 30x the NumPy reference at N=256", _over_reference, lambda v: v >= 30, "{:.1f}x"),
     Target("N=16: batch of 20 seeds >= 5x faster than 20 sequential runs (2 threads)", _batch_gain,
