@@ -82,7 +82,8 @@ def frontier_bfs(st: ti.template(), b: ti.i32, grid: ti.template(), queue: ti.te
 # cells that changed, not the map.
 #
 # While a cell is marked its D_f entry holds, in place of a distance, -(d + 1) for old distance d until the
-# raise wave takes it, then -FAR - offer: negative either way, so no other cell's judgement or offer reads it.
+# raise wave takes it, then -FAR - offer (a new cell holds that too): negative either way, so no other cell's
+# judgement or offer reads it, until all offers are made.
 
 
 @ti.func
@@ -234,7 +235,8 @@ def update_frontier_distance(st: ti.template(), b: ti.i32):
             if is_frontier(st, b, r) == 0:
                 offer = FAR
                 for k in ti.static(range(4)):
-                    offer = offered(offer, st.dist[b, r + ti.static(NEIGHBOURS4[k][0]) + ti.static(NEIGHBOURS4[k][1]) * W])
+                    n = r + ti.static(NEIGHBOURS4[k][0]) + ti.static(NEIGHBOURS4[k][1]) * W
+                    offer = offered(offer, st.dist[b, n])
             st.dist[b, r] = -FAR - offer
             st.queue[b, pending] = r
             pending += 1
