@@ -158,6 +158,8 @@ if importlib.util.find_spec("space_ti.commands.sweep") is not None:
                       out="out.sqlite"))
     CASES.append(Case("where-empty-value", ["sweep", "smoke", "--where", "N=16,,32", "--db", "{d}/out.sqlite"],
                       ["--where N", "an empty item"], out="out.sqlite"))
+    CASES.append(Case("methods-unknown", ["sweep", "smoke", "--methods", "space,teleport", "--db", "{d}/out.sqlite"],
+                      ["teleport", "not available"], out="out.sqlite"))
 
 
 def limit_memory():

@@ -157,6 +157,22 @@ def test_a_reading_is_its_own_method_with_its_own_key_and_config(tmp_path):
     assert tasks["lane+frontier"].state_key == tasks["lane+space"].state_key
 
 
+def test_methods_option_replaces_the_presets_methods(tmp_path):
+    from argparse import Namespace
+
+    from space_ti.commands.sweep import selected_preset
+
+    args = Namespace(quick=False, config=None, methods="alloc+frontier,lane+frontier")
+    preset = selected_preset("paper-houseexpo", args)
+    assert preset.methods == ("alloc+frontier", "lane+frontier")
+    assert preset.maps == load_preset("paper-houseexpo").maps
+    tasks = expand(preset, MAPS, parse_where(["N=16", "seed=1"]))
+    assert {t.method for t in tasks} == {"alloc+frontier", "lane+frontier"}
+    assert {t.config["alloc_base"] for t in tasks if t.method == "alloc+frontier"} == {"frontier"}
+    with pytest.raises(SpaceError, match="listed twice"):
+        selected_preset("smoke", Namespace(quick=False, config=None, methods="space,space"))
+
+
 def test_readings_presets_take_the_maps_of_the_paper_presets():
     for paper, readings in (("paper-houseexpo", "readings-houseexpo"), ("paper-kth", "readings-kth")):
         p, r = load_preset(paper), load_preset(readings)

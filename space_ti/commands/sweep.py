@@ -40,6 +40,9 @@ def add_selection_args(p) -> None:
                    help="worker processes, one Taichi thread each (default: one per core)")
     p.add_argument("--where", action="append", default=[], metavar="FIELD=V1,V2",
                    help="only runs with these values of N, method, map or seed (repeatable)")
+    p.add_argument("--methods", metavar="M1,M2",
+                   help="these methods instead of the preset's: names or readings from `space-ti methods`, e.g. "
+                        "alloc+frontier,lane+frontier to add the baselines' other reading to a reproduction")
     p.add_argument("--quick", action="store_true", help="the preset's [quick] selection: a few maps, seeds, sizes")
     p.add_argument("--executor", choices=("local", "dask"), default="local",
                    help="local process pool (default) or Dask distributed")
@@ -62,19 +65,29 @@ def register(sub) -> None:
     p.set_defaults(func=main)
 
 
+def selected_preset(preset_name: str, args, *, all_maps: bool = False):
+    """The preset as the command line changes it: --quick, --config and --methods."""
+    from space_ti.config import file_overrides, parse_list
+    from space_ti.sweep.preset import load_preset
+
+    preset = load_preset(preset_name, quick=args.quick, all_maps=all_maps)
+    if args.config:
+        preset = replace(preset, config=preset.config.replace(**file_overrides(args.config)))
+    if args.methods:
+        preset = replace(preset, methods=tuple(parse_list(args.methods, "--methods", kind="method names")))
+    return preset
+
+
 def sweep_preset(preset_name: str, args, db: str, *, all_maps: bool = False, batch_seeds: int | None = None):
-    from space_ti.config import file_overrides
     from space_ti.io import check_writable
     from space_ti.paths import maps_dir
-    from space_ti.sweep.preset import expand, load_preset, parse_where
+    from space_ti.sweep.preset import expand, parse_where
     from space_ti.sweep.report import counted
     from space_ti.sweep.runner import default_workers, run_sweep
 
     check_writable(db)
     where = parse_where(args.where)
-    preset = load_preset(preset_name, quick=args.quick, all_maps=all_maps)
-    if args.config:
-        preset = replace(preset, config=preset.config.replace(**file_overrides(args.config)))
+    preset = selected_preset(preset_name, args, all_maps=all_maps)
     tasks = expand(preset, maps_dir(args.maps_dir), where, batch_seeds)
     runs = sum(len(t.runs) for t in tasks)
     workers = args.workers or default_workers()
