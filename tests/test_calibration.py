@@ -97,6 +97,26 @@ def test_the_loss_of_a_hand_built_database(tmp_path):
         loss(undefined, read_paper(tmp_path / "table1.csv"))
 
 
+def test_the_report_sets_table_one_beside_the_papers_with_the_calibrations_loss(tmp_path):
+    from space_ti.commands.report import report
+    from space_ti.sweep.table1 import loss, read_paper
+
+    (tmp_path / "table1.csv").write_text(PAPER)
+    db = tmp_path / "hand.sqlite"
+    with Store(db) as store:
+        for i, (m, rate, t) in enumerate((("frontier", 0.46, 800), ("space", 0.003, 880), ("mmpf", 0.0, 800))):
+            store.put(_row(i, "HouseExpo", 64, m, rate, t))
+        rows = store.rows()
+    expected = loss(rows, read_paper(tmp_path / "table1.csv"))
+    report(str(db), str(tmp_path / "rep"), paper=tmp_path / "table1.csv")
+    doc = json.loads((tmp_path / "rep" / "results.json").read_text())["paper"]
+    assert doc["loss"] == pytest.approx(expected.value) and doc["cells"] == 5
+    assert doc["within_2x"] == 3  # SPACE's rate, its T_cov and Δ; frontier is 10x, MMPF 26x under
+    text = (tmp_path / "rep" / "table1.md").read_text()
+    assert "| 64 | 0.460 / 0.046 | 0.000 / 0.013 | -- | -- | 0.003 / 0.003 | 880 / 870 | +10% / +2% |" in text
+    assert f"RMS log-ratio **{expected.rms:.2f}** over 5 cells" in text
+
+
 def test_morris_effects_of_a_known_function():
     from space_ti.sweep.bounds import resolve
     from space_ti.sweep.sensitivity import analyse, design

@@ -30,7 +30,7 @@ def register(sub) -> None:
 
 def main(args) -> int:
     from space_ti.io import check_output
-    from space_ti.paths import maps_dir
+    from space_ti.paths import maps_dir, paper_table
     from space_ti.sweep import bounds
     from space_ti.sweep.calibrate import Calibration, summary_comments, write_calibrated
     from space_ti.sweep.points import Planner
@@ -40,7 +40,7 @@ def main(args) -> int:
     config_out = check_output(args.config_out, (".toml",), "calibrated parameters")
     box = bounds.resolve(bounds.parse_bounds(args.bound), args.params)
     folder = maps_dir(args.maps_dir)
-    paper_path = Path(args.paper or folder.parent / "paper" / "table1.csv")
+    paper_path = paper_table(args.paper, folder)
     paper = read_paper(paper_path)
     sample = sample_from(args, None, 2, QUICK_ROBOTS if args.quick else None)
     train, test = Planner(sample, folder), Planner(sample.for_half("test"), folder)

@@ -15,14 +15,30 @@ def register(sub) -> None:
     p.add_argument("--readings", metavar="M+R,...",
                    help="report these readings (e.g. alloc+density,lane+space) as their methods, in Table I and the "
                         "claims, leaving out the method's other readings; default: every method name as stored")
+    p.add_argument("--paper", metavar="table1.csv",
+                   help="compare Table I with the paper's, cell by cell (default: paper/table1.csv beside the maps "
+                        "folder, when it is there)")
+    p.add_argument("--maps-dir", metavar="DIR",
+                   help="the maps folder the default --paper is found beside (default $SPACE_TI_MAPS, else "
+                        "../shared/maps)")
     p.set_defaults(func=main)
 
 
-def report(db: str, out: str, readings: str | None = None) -> dict[str, Path]:
+def paper_path(arg: str | None, maps: str | None) -> Path | None:
+    """The paper's Table I to compare with: --paper (which must exist), else the default if it exists."""
+    from space_ti.paths import paper_table
+
+    path = paper_table(arg, maps)
+    if arg and not path.is_file():
+        raise SpaceError(f"{path}: no such file (the paper's Table I, --paper)")
+    return path if path.is_file() else None
+
+
+def report(db: str, out: str, readings: str | None = None, paper: Path | None = None) -> dict[str, Path]:
     from space_ti.config import parse_list
     from space_ti.sweep.claims import claim_lines
     from space_ti.sweep.db import Store
-    from space_ti.sweep.report import as_readings, write_report
+    from space_ti.sweep.report import as_readings, paper_comparison, write_report
 
     out_dir = Path(out)
     if out_dir.exists() and not out_dir.is_dir():
@@ -36,16 +52,20 @@ def report(db: str, out: str, readings: str | None = None) -> dict[str, Path]:
     if not rows:
         raise SpaceError(f"{db}: holds no finished runs to report")
     out_dir.mkdir(parents=True, exist_ok=True)
-    paths, claims = write_report(rows, out_dir, scenes)
+    cmp = paper_comparison(rows, paper) if paper is not None else None
+    paths, claims = write_report(rows, out_dir, scenes, cmp)
     note = f" ({failed} failed runs left out; `space-ti sweep ... --retry-failed` reruns them)" if failed else ""
     print(f"report of {len(rows)} runs{note}:")
     for path in paths.values():
         print(f"  {path}")
+    if cmp is not None:
+        print(f"against the paper's Table I ({paper}): " + (cmp["error"] if "error" in cmp else
+              f"RMS log-ratio {cmp['rms_log_ratio']:.2f} over {cmp['cells']} cells, {cmp['within_2x']} within 2x"))
     print("the paper's claims on these runs:")
     print("\n".join(claim_lines(claims)))
     return paths
 
 
 def main(args) -> int:
-    report(args.db, args.out, args.readings)
+    report(args.db, args.out, args.readings, paper_path(args.paper, args.maps_dir))
     return 0

@@ -226,12 +226,53 @@ def markdown(doc: dict) -> str:
             lines.append(f"| {row['N']} | " + " | ".join(vals) + " |")
         lines.append("")
     lines += ["Notes:", ""] + [f"- {n}" for n in _notes()] + [""]
+    if doc.get("paper"):
+        lines += _paper_lines(doc["paper"])
     if doc.get("claims"):
         lines += ["## The paper's claims", ""]
         for line in claim_lines(doc["claims"]):
             lines.append(f"  - {line.strip()}" if line.startswith(" ") else f"- {line}")
         lines.append("")
     return "\n".join(lines)
+
+
+PAPER_COLUMNS = ("frontier", "mmpf", "alloc", "lane", "space", "t_cov", "delta")
+
+
+def _paper_value(what: str, value: float) -> str:
+    if what == "t_cov":
+        return f"{value:.0f}"
+    if what == "delta":
+        return f"{100.0 * (value - 1.0):+.0f}%"
+    return _num(value)
+
+
+def _paper_lines(paper: dict) -> list[str]:
+    """Table I here against the paper's, cell by cell ("here / paper"), and the calibration's loss over them."""
+    lines = ["## Against the paper's Table I", ""]
+    if "error" in paper:
+        return lines + [f"Not compared: {paper['error']}.", ""]
+    by_cell = {(t["dataset"], t["N"], t["what"]): t for t in paper["terms"]}
+    head = ["N"] + [LABELS[m] for m in PAPER_COLUMNS[:5]] + ["SPACE T_cov", "Δ"]
+    for ds in dict.fromkeys(t["dataset"] for t in paper["terms"]):
+        terms = [t for t in paper["terms"] if t["dataset"] == ds]
+        rms = math.sqrt(sum(t["log_ratio"] ** 2 for t in terms) / len(terms))
+        lines += [f"{ds}, here / paper (RMS log-ratio {rms:.2f} over {counted(len(terms), 'cell')}):", "",
+                  "| " + " | ".join(head) + " |", "|" + "---:|" * len(head)]
+        for n in sorted({t["N"] for t in terms}):
+            cells = [str(n)]
+            for what in PAPER_COLUMNS:
+                t = by_cell.get((ds, n, what))
+                cells.append("--" if t is None else
+                             f"{_paper_value(what, t['here'])} / {_paper_value(what, t['paper'])}")
+            lines.append("| " + " | ".join(cells) + " |")
+        lines.append("")
+    lines += [f"Both datasets: RMS log-ratio **{paper['rms_log_ratio']:.2f}** over {counted(paper['cells'], 'cell')} "
+              f"(the calibration's loss, its square, {paper['loss']:.3f}; ln 2 = 0.69 is 'within 2x on average'); "
+              f"{paper['within_2x']} of {paper['cells']} cells within 2x. Rates below {paper['rate_floor']} count "
+              f"as {paper['rate_floor']} (Table I prints 0.000); Δ enters as the ratio of mean coverage times "
+              f"over all runs, so it can differ slightly from the paired Δ above. Source: {paper['source']}.", ""]
+    return lines
 
 
 def _tex_escape(s: str) -> str:
@@ -333,14 +374,28 @@ def fig1(doc: dict):
     return fig
 
 
-def write_report(rows: list[dict], out_dir: Path, scenes: dict | None = None) -> tuple[dict[str, Path], list[Claim]]:
+def paper_comparison(rows: list[dict], paper_path: Path) -> dict:
+    """`table1.comparison` of the rows against the paper's Table I at `paper_path`, or why there is none."""
+    from space_ti.sweep.table1 import comparison, read_paper
+
+    try:
+        out = comparison(rows, read_paper(paper_path))
+    except SpaceError as exc:
+        return {"source": str(paper_path), "error": str(exc)}
+    return {"source": str(paper_path), **out}
+
+
+def write_report(rows: list[dict], out_dir: Path, scenes: dict | None = None,
+                 paper: dict | None = None) -> tuple[dict[str, Path], list[Claim]]:
     """Every output file, and the paper's claims checked on the same numbers (also in the JSON and Markdown).
     `scenes` (`Store.scenes()`) are the floorplans the contact heat maps are drawn over; without them there
-    are none."""
+    are none. `paper` (`paper_comparison`) puts Table I beside the paper's, cell by cell."""
     from space_ti.sweep import anatomy_report
 
     doc = build(rows)
     doc["notes"] = _notes()
+    if paper is not None:
+        doc["paper"] = paper
     claims = check_claims(doc)
     doc["claims"] = [c.as_dict() for c in claims]
     doc["anatomy"] = anatomy_report.build(rows, _method_order)

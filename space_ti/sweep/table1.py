@@ -122,6 +122,17 @@ def loss(rows: list[dict], paper: list[Cell]) -> Loss:
     return Loss(sum(t[2] ** 2 for t in terms) / len(terms), terms)
 
 
+def comparison(rows: list[dict], paper: list[Cell]) -> dict:
+    """Table I beside the paper's, cell by cell, scored by the calibration's loss: what `space-ti report`
+    prints, so a reproduction and a calibration trial are judged by the same numbers."""
+    result = loss(rows, paper)
+    within = sum(abs(t[2]) <= math.log(2.0) for t in result.terms)
+    return {"loss": result.value, "rms_log_ratio": result.rms, "cells": len(result.terms), "within_2x": within,
+            "rate_floor": RATE_FLOOR,
+            "terms": [{"dataset": c.dataset, "N": c.robots, "what": c.what, "paper": c.value, "here": here,
+                       "log_ratio": lr} for c, here, lr in result.terms]}
+
+
 # ------------------------------------------------------------------------------------ sensitivity quantities
 QUANTITIES = (
     ("frontier_64", "log10 frontier contact rate, N = 64"),
