@@ -158,6 +158,10 @@ if importlib.util.find_spec("space_ti.commands.sweep") is not None:
                       out="out.sqlite"))
     CASES.append(Case("where-empty-value", ["sweep", "smoke", "--where", "N=16,,32", "--db", "{d}/out.sqlite"],
                       ["--where N", "an empty item"], out="out.sqlite"))
+    CASES.append(Case("report-paper-missing", ["report", "{d}/r.sqlite", "--paper", "{d}/table1.csv", "-o", "{d}/rep"],
+                      ["table1.csv", "no such file"], out="rep"))
+    CASES.append(Case("report-paper-not-table-one", ["report", "{d}/r.sqlite", "--paper", "{d}/t.csv", "-o", "{d}/rep"],
+                      ["t.csv", "not the paper's Table I"], {"t.csv": "a,b\n1,2\n"}, out="rep"))
     CASES.append(Case("methods-unknown", ["sweep", "smoke", "--methods", "space,teleport", "--db", "{d}/out.sqlite"],
                       ["teleport", "not available"], out="out.sqlite"))
 

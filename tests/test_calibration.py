@@ -108,7 +108,7 @@ def test_the_report_sets_table_one_beside_the_papers_with_the_calibrations_loss(
             store.put(_row(i, "HouseExpo", 64, m, rate, t))
         rows = store.rows()
     expected = loss(rows, read_paper(tmp_path / "table1.csv"))
-    report(str(db), str(tmp_path / "rep"), paper=tmp_path / "table1.csv")
+    report(str(db), str(tmp_path / "rep"), paper=(tmp_path / "table1.csv", read_paper(tmp_path / "table1.csv")))
     doc = json.loads((tmp_path / "rep" / "results.json").read_text())["paper"]
     assert doc["loss"] == pytest.approx(expected.value) and doc["cells"] == 5
     assert doc["within_2x"] == 3  # SPACE's rate, its T_cov and Δ; frontier is 10x, MMPF 26x under

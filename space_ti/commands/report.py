@@ -24,17 +24,19 @@ def register(sub) -> None:
     p.set_defaults(func=main)
 
 
-def paper_path(arg: str | None, maps: str | None) -> Path | None:
-    """The paper's Table I to compare with: --paper (which must exist), else the default if it exists."""
+def paper_table_of(arg: str | None, maps: str | None) -> tuple[Path, list] | None:
+    """The paper's Table I to compare with, read: --paper (which must exist), else the default if it
+    exists. A file that is there but is not Table I is an error either way."""
     from space_ti.paths import paper_table
+    from space_ti.sweep.table1 import read_paper
 
     path = paper_table(arg, maps)
     if arg and not path.is_file():
         raise SpaceError(f"{path}: no such file (the paper's Table I, --paper)")
-    return path if path.is_file() else None
+    return (path, read_paper(path)) if path.is_file() else None
 
 
-def report(db: str, out: str, readings: str | None = None, paper: Path | None = None) -> dict[str, Path]:
+def report(db: str, out: str, readings: str | None = None, paper: tuple[Path, list] | None = None) -> dict[str, Path]:
     from space_ti.config import parse_list
     from space_ti.sweep.claims import claim_lines
     from space_ti.sweep.db import Store
@@ -52,14 +54,14 @@ def report(db: str, out: str, readings: str | None = None, paper: Path | None = 
     if not rows:
         raise SpaceError(f"{db}: holds no finished runs to report")
     out_dir.mkdir(parents=True, exist_ok=True)
-    cmp = paper_comparison(rows, paper) if paper is not None else None
+    cmp = paper_comparison(rows, *paper) if paper is not None else None
     paths, claims = write_report(rows, out_dir, scenes, cmp)
     note = f" ({failed} failed runs left out; `space-ti sweep ... --retry-failed` reruns them)" if failed else ""
     print(f"report of {len(rows)} runs{note}:")
     for path in paths.values():
         print(f"  {path}")
     if cmp is not None:
-        print(f"against the paper's Table I ({paper}): " + (cmp["error"] if "error" in cmp else
+        print(f"against the paper's Table I ({paper[0]}): " + (cmp["error"] if "error" in cmp else
               f"RMS log-ratio {cmp['rms_log_ratio']:.2f} over {cmp['cells']} cells, {cmp['within_2x']} within 2x"))
     print("the paper's claims on these runs:")
     print("\n".join(claim_lines(claims)))
@@ -67,5 +69,5 @@ def report(db: str, out: str, readings: str | None = None, paper: Path | None = 
 
 
 def main(args) -> int:
-    report(args.db, args.out, args.readings, paper_path(args.paper, args.maps_dir))
+    report(args.db, args.out, args.readings, paper_table_of(args.paper, args.maps_dir))
     return 0

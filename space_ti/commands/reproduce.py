@@ -17,7 +17,7 @@ def register(sub) -> None:
 
 
 def main(args) -> int:
-    from space_ti.commands.report import paper_path, report
+    from space_ti.commands.report import paper_table_of, report
     from space_ti.commands.sweep import sweep_preset
 
     out = Path(args.out or ("reproduce-quick" if args.quick else "reproduce"))
@@ -26,6 +26,6 @@ def main(args) -> int:
     failed = 0
     for name in PAPER_PRESETS:
         failed += sweep_preset(name, args, str(db)).failed
-    paths = report(str(db), str(out), paper=paper_path(None, args.maps_dir))
+    paths = report(str(db), str(out), paper=paper_table_of(None, args.maps_dir))
     print(f"Table I: {paths['table1.md']}  Fig. 1: {paths['fig1.png']}  (database {db}; rerun to resume)")
     return 1 if failed else 0

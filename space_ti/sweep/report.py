@@ -374,15 +374,16 @@ def fig1(doc: dict):
     return fig
 
 
-def paper_comparison(rows: list[dict], paper_path: Path) -> dict:
-    """`table1.comparison` of the rows against the paper's Table I at `paper_path`, or why there is none."""
-    from space_ti.sweep.table1 import comparison, read_paper
+def paper_comparison(rows: list[dict], source: Path, paper: list) -> dict:
+    """`table1.comparison` of the rows against the paper's Table I (`paper`, read from `source`), or why the
+    runs cannot be compared with it (no dataset of the paper's, a cell no run defines)."""
+    from space_ti.sweep.table1 import comparison
 
     try:
-        out = comparison(rows, read_paper(paper_path))
+        out = comparison(rows, paper)
     except SpaceError as exc:
-        return {"source": str(paper_path), "error": str(exc)}
-    return {"source": str(paper_path), **out}
+        return {"source": str(source), "error": str(exc)}
+    return {"source": str(source), **out}
 
 
 def write_report(rows: list[dict], out_dir: Path, scenes: dict | None = None,
