@@ -20,12 +20,13 @@ def main(args) -> int:
     from space_ti.commands.report import paper_table_of, report
     from space_ti.commands.sweep import sweep_preset
 
+    paper = paper_table_of(None, args.maps_dir)  # a broken Table I fails before anything is made
     out = Path(args.out or ("reproduce-quick" if args.quick else "reproduce"))
     out.mkdir(parents=True, exist_ok=True)
     db = out / "results.sqlite"
     failed = 0
     for name in PAPER_PRESETS:
         failed += sweep_preset(name, args, str(db)).failed
-    paths = report(str(db), str(out), paper=paper_table_of(None, args.maps_dir))
+    paths = report(str(db), str(out), paper=paper)
     print(f"Table I: {paths['table1.md']}  Fig. 1: {paths['fig1.png']}  (database {db}; rerun to resume)")
     return 1 if failed else 0
