@@ -236,7 +236,7 @@ def markdown(doc: dict) -> str:
     return "\n".join(lines)
 
 
-PAPER_COLUMNS = ("frontier", "mmpf", "alloc", "lane", "space", "t_cov", "delta")
+COMPARED_CELLS = ("frontier", "mmpf", "alloc", "lane", "space", "t_cov", "delta")
 
 
 def _paper_value(what: str, value: float) -> str:
@@ -253,7 +253,7 @@ def _paper_lines(paper: dict) -> list[str]:
     if "error" in paper:
         return lines + [f"Not compared: {paper['error']}.", ""]
     by_cell = {(t["dataset"], t["N"], t["what"]): t for t in paper["terms"]}
-    head = ["N"] + [LABELS[m] for m in PAPER_COLUMNS[:5]] + ["SPACE T_cov", "Δ"]
+    head = ["N"] + [LABELS[m] for m in COMPARED_CELLS[:5]] + ["SPACE T_cov", "Δ"]
     for ds in dict.fromkeys(t["dataset"] for t in paper["terms"]):
         terms = [t for t in paper["terms"] if t["dataset"] == ds]
         rms = math.sqrt(sum(t["log_ratio"] ** 2 for t in terms) / len(terms))
@@ -261,7 +261,7 @@ def _paper_lines(paper: dict) -> list[str]:
                   "| " + " | ".join(head) + " |", "|" + "---:|" * len(head)]
         for n in sorted({t["N"] for t in terms}):
             cells = [str(n)]
-            for what in PAPER_COLUMNS:
+            for what in COMPARED_CELLS:
                 t = by_cell.get((ds, n, what))
                 cells.append("--" if t is None else
                              f"{_paper_value(what, t['here'])} / {_paper_value(what, t['paper'])}")
