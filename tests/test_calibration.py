@@ -149,6 +149,24 @@ def test_the_claims_map_finds_the_parameter_a_claim_breaks_along():
     assert by["2"].points == 0 and math.isnan(by["2"].holds), "undecided points do not count"
 
 
+def test_the_claims_map_says_how_near_the_points_came_to_a_claim_that_holds_nowhere():
+    from space_ti.sweep.claims import MEASURES, Claim
+    from space_ti.sweep.claims_map import PointClaims, summarise
+
+    gain = MEASURES["2"]
+    checks = [{"dataset": "A", "N": n, "holds": False, "gain": g, "p": 1e-4} for n, g in ((64, 40.0), (128, 3.0),
+                                                                                         (256, None))]
+    assert gain.worst(Claim("2", "", False, checks)) == 40.0, "40 is farther above 17.1 than 3 is below 4, as ratios"
+    assert gain.worst(Claim("2", "", None, [])) is None
+    assert MEASURES["4"].worst(Claim("4", "", False, [{"dataset": "A", "N": 16, "delta_t_cov_pct": -30.0},
+                                                      {"dataset": "A", "N": 64, "delta_t_cov_pct": -6.0}])) == 6.0, \
+        "the small-swarm check of claim 4 asks the sign, not the size of Δ"
+    points = [PointClaims("db", name, {"w_n": w}, {"2": False}, {"2": g})
+              for name, w, g in (("p0", 1, 1.5), ("p1", 4, 3.2), ("p2", 8, 30.0), ("p3", 2, None))]
+    s = summarise(points)[1]
+    assert s.claim == "2" and s.nearest == (3.2, "p1") and s.worst_range == (1.5, 30.0)
+
+
 @pytest.mark.parametrize("command, args, match", [
     ("sensitivity", ["--bound", "nope=0:1"], "--bound nope: not a parameter of the box"),
     ("calibrate", ["--bound", "nope=0:1"], "--bound nope: not a parameter of the box"),
@@ -212,6 +230,22 @@ def test_a_killed_calibration_resumes_with_its_stored_trials(tmp_path):
     from space_ti.config import load_config
 
     assert 1.0 <= load_config(tmp_path / "calibrated.toml").w_n <= 8.0
+
+    from space_ti.sweep.claims_map import OUTPUTS
+
+    db = tmp_path / "cal" / "runs.sqlite"
+    res = cli("claims-map", db, "-o", tmp_path / "map", cwd=tmp_path)
+    assert res.returncode == 0, res.stderr
+    assert all((tmp_path / "map" / name).is_file() for name in OUTPUTS)
+    assert "runs.sqlite: 3 points\n" in (tmp_path / "map" / "claims_map.md").read_text(), "the trials, not the test half"
+    con = sqlite3.connect(db)
+    with con:
+        con.execute("DELETE FROM runs WHERE key = (SELECT key FROM point_runs WHERE point = 'trial-0001' LIMIT 1)")
+    con.close()
+    res = cli("claims-map", db, "-o", tmp_path / "map", cwd=tmp_path)
+    assert res.returncode == 0, res.stderr
+    assert "runs.sqlite: 2 points (1 point left out: not all runs stored and ok)" in \
+        (tmp_path / "map" / "claims_map.md").read_text(), "a trial with a run missing says nothing whole"
 
 
 def test_the_calibrated_file_is_used_by_run_sweep_and_reproduce(tmp_path, monkeypatch):

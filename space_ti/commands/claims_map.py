@@ -24,14 +24,16 @@ def main(args) -> int:
     for db in args.databases:
         if not Path(db).is_file():
             raise SpaceError(f"{db}: no such results database")
-        found = point_claims(db)
-        labels[str(db)] = f"{db}: {counted(len(found), 'point')}"
+        found, incomplete = point_claims(db)
+        labels[str(db)] = f"{db}: {counted(len(found), 'point')}" + (
+            f" ({counted(incomplete, 'point')} left out: not all runs stored and ok)" if incomplete else "")
         points += found
     out = output_folder(args.out)
     summaries = summarise(points)
     paths = write_outputs(out, summaries, labels)
     for s in summaries:
         share = "--" if s.points == 0 else f"{100 * s.holds:.0f} %"
-        print(f"{s.source} claim {s.claim}: holds at {share} of {s.points} decided points")
+        near = "" if s.nearest is None else f"; nearest {s.nearest[0]:.3g} at {s.nearest[1]}"
+        print(f"{s.source} claim {s.claim}: holds at {share} of {s.points} decided points{near}")
     print(f"table: {paths['claims_map.md']}  figure: {paths['claims_map.png']}")
     return 0

@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from typing import Callable
 
 HOMES, FLOORS = "HouseExpo", "KTH"       # dataset labels of the paper presets
 FIVE = ("frontier", "mmpf", "alloc", "lane", "space")
@@ -197,6 +198,82 @@ def check_claims(doc: dict, homes: str = HOMES, floors: str = FLOORS) -> list[Cl
         "7": _per_row(doc, _path_spread, sizes=("swarm size", lambda n: True)),
     }
     return [Claim(cid, TEXTS[cid], verdict(c), c) for cid, c in checks.items()]
+
+
+def _ratio(a, b) -> float | None:
+    return a / b if _finite(a) and _finite(b) and b > 0 else None
+
+
+def _over_lowest_other(chk: dict) -> float | None:
+    rates = chk.get("contact_rate") or {}
+    if "t_cov" in chk or any(not _finite(rates.get(m)) for m in FIVE):
+        return None
+    return _ratio(rates["space"], min(v for m, v in rates.items() if m != "space"))
+
+
+def _worst_guided(chk: dict) -> float | None:
+    rates = chk.get("contact_rate") or {}
+    guided = [_ratio(rates.get(m), rates.get("frontier")) for m in ("alloc", "lane")]
+    return None if None in guided else max(guided)
+
+
+def _congested_delta(chk: dict) -> float | None:
+    d = chk.get("delta_t_cov_pct")
+    return abs(d) if _finite(d) and chk["N"] is not None and chk["N"] >= CONGESTED_N else None
+
+
+@dataclass(frozen=True)
+class Measure:
+    """The number that decides a claim at one check, and how far outside the claim's range [lo, hi] it lies
+    (as a log-ratio for ratios, else in its own unit): the worst check of a point says how near the point
+    came to the claim, where the verdict says only that it missed."""
+    what: str
+    value: Callable[[dict], float | None]
+    lo: float | None = None
+    hi: float | None = None
+    log: bool = True
+
+    @property
+    def needed(self) -> str:
+        if self.lo is not None and self.hi is not None:
+            return f"{self.lo:g} to {self.hi:g}"
+        return f">= {self.lo:g}" if self.lo is not None else f"<= {self.hi:g}"
+
+    def outside(self, v: float) -> float:
+        """0 inside the range, else the distance to it."""
+        if self.log and v <= 0:
+            return 0.0 if self.lo is None else math.inf
+        d = 0.0
+        if self.lo is not None and v < self.lo:
+            d = math.log(self.lo / v) if self.log else self.lo - v
+        if self.hi is not None and v > self.hi:
+            d = math.log(v / self.hi) if self.log else v - self.hi
+        return d
+
+    def worst(self, claim: Claim) -> float | None:
+        """The value of the claim's check farthest outside the range (None if no check has one)."""
+        values = [v for v in map(self.value, claim.checks) if v is not None]
+        return max(values, key=self.outside) if values else None
+
+    def nearest(self, values: list[float]) -> float:
+        """Of several points' worst values, the one nearest the range."""
+        return min(values, key=self.outside)
+
+
+def _number(key: str):
+    return lambda chk: chk.get(key) if _finite(chk.get(key)) else None
+
+
+MEASURES = {
+    "1": Measure(f"SPACE's contact rate over the lowest other method's, {HOMES}", _over_lowest_other, hi=1.0),
+    "2": Measure("SPACE's gain over frontier", _number("gain"), *GAIN_RANGE),
+    "3": Measure("share of pairs where SPACE had no more contacts", _number("no_more_contacts"), lo=NO_MORE_SHARE,
+                 log=False),
+    "4": Measure(f"|Δ| at N >= {CONGESTED_N}, %", _congested_delta, hi=DELTA_PCT, log=False),
+    "5": Measure("MMPF's contact rate over SPACE's", _number("ratio"), *MMPF_RANGE),
+    "6": Measure("the higher of MinPos's and lane's contact rate over frontier's", _worst_guided, hi=1.0),
+    "7": Measure("spread of path length per covered area", _number("spread"), hi=PATH_SPREAD, log=False),
+}
 
 
 def _fmt(v) -> str:

@@ -2,8 +2,11 @@
 point of sensitivity and calibration databases, the share of points where each claim holds, and along which
 parameters it breaks.
 
-A point is one Morris point or one calibration trial (test-half evaluations are left out: other maps). A
-claim the point's runs cannot decide (undecided) does not count. "Breaks along" compares, for each
+A point is one Morris point or one calibration trial whose runs are all stored (test-half evaluations are
+left out: other maps). A claim the point's runs cannot decide (undecided) does not count. Beside the share,
+each claim's deciding number (`space_ti.sweep.claims.MEASURES`), worst over the claim's checks at a point,
+is given for the point that came nearest to the claim and as its range over the points: how far the box is
+from a claim that holds nowhere. "Breaks along" compares, for each
 parameter, the share of points where the claim holds among those in the upper half of the parameter's
 range with the share in the lower half: a difference near -1 says the claim holds at low values only, near
 +1 at high values only, near 0 that this parameter does not decide it.
@@ -12,17 +15,17 @@ range with the share in the lower half: a difference near -1 says the claim hold
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 from space_ti.io import atomic_path, save_figure, write_csv
 from space_ti.sweep.bounds import BOUNDS
-from space_ti.sweep.claims import TEXTS, check_claims
+from space_ti.sweep.claims import MEASURES, TEXTS, check_claims
 from space_ti.sweep.points import point_rows, stored_points
 from space_ti.sweep.report import build
 
 ROLES = ("morris", "trial")
-OUTPUTS = ("claims_map.md", "claims_map.csv", "claims_map.png", "claims_map.pdf")
+OUTPUTS = ("claims_map.md", "claims_map.csv", "claims_map_nearest.csv", "claims_map.png", "claims_map.pdf")
 
 
 @dataclass(frozen=True)
@@ -31,15 +34,21 @@ class PointClaims:
     point: str
     params: dict[str, float]
     holds: dict[str, bool | None]    # claim id -> holds
+    worst: dict[str, float | None] = field(default_factory=dict)   # claim id -> its measure's worst check
 
 
-def point_claims(db: str | Path) -> list[PointClaims]:
-    out = []
+def point_claims(db: str | Path) -> tuple[list[PointClaims], int]:
+    """The complete points of a database, and how many of its points are not complete."""
+    out, incomplete = [], 0
     for name, _, params in stored_points(db, ROLES):
-        rows = point_rows(db, name)
-        if rows:
-            out.append(PointClaims(str(db), name, params, {c.id: c.holds for c in check_claims(build(rows))}))
-    return out
+        rows = point_rows(db, name, complete=True)
+        if not rows:
+            incomplete += 1
+            continue
+        claims = check_claims(build(rows))
+        out.append(PointClaims(str(db), name, params, {c.id: c.holds for c in claims},
+                               {c.id: MEASURES[c.id].worst(c) for c in claims}))
+    return out, incomplete
 
 
 def _span(points: list[PointClaims], name: str) -> tuple[float, float]:
@@ -63,6 +72,8 @@ class ClaimSummary:
     holds: float                  # their share where it holds
     along: dict[str, float]       # parameter -> share holding in the upper half minus the lower half
     halves: dict[str, tuple[int, int, int, int]]   # parameter -> (holds, points) in the lower, upper half
+    nearest: tuple[float, str] | None = None       # the measure nearest the claim, and its point
+    worst_range: tuple[float, float] | None = None  # the measure's range over the points
 
 
 def summarise(points: list[PointClaims]) -> list[ClaimSummary]:
@@ -80,9 +91,23 @@ def summarise(points: list[PointClaims]) -> list[ClaimSummary]:
                 high = [p.holds[cid] for p in decided if name in p.params and p.params[name] > mid]
                 along[name] = _share(high) - _share(low)
                 halves[name] = (sum(low), len(low), sum(high), len(high))
+            measured = [(p.worst[cid], p.point) for p in mine if p.worst.get(cid) is not None]
+            nearest = worst_range = None
+            if measured:
+                best = MEASURES[cid].nearest([v for v, _ in measured])
+                nearest = next((v, name) for v, name in measured if v == best)
+                worst_range = (min(v for v, _ in measured), max(v for v, _ in measured))
             out.append(ClaimSummary(source, cid, len(decided), _share([p.holds[cid] for p in decided]), along,
-                                    halves))
+                                    halves, nearest, worst_range))
     return out
+
+
+def _nearest(s: ClaimSummary) -> str:
+    m = MEASURES[s.claim]
+    if s.nearest is None:
+        return "--"
+    lo, hi = s.worst_range
+    return f"{s.nearest[0]:.3g} at {s.nearest[1]} (all points {lo:.3g} to {hi:.3g}); needs {m.needed}"
 
 
 def _breaks(s: ClaimSummary, top: int = 2) -> str:
@@ -99,14 +124,18 @@ def _breaks(s: ClaimSummary, top: int = 2) -> str:
 def markdown(summaries: list[ClaimSummary], labels: dict[str, str]) -> str:
     lines = ["# Where the paper's claims hold", ""]
     for source in dict.fromkeys(s.source for s in summaries):
-        lines += [f"## {labels[source]}", "", "| claim | points decided | holds | breaks along |",
-                  "|---|---:|---:|---|"]
+        lines += [f"## {labels[source]}", "", "| claim | points decided | holds | nearest the claim | breaks along |",
+                  "|---|---:|---:|---|---|"]
         for s in summaries:
             if s.source == source:
                 share = "--" if not math.isfinite(s.holds) else f"{100 * s.holds:.0f} %"
-                lines.append(f"| ({s.claim}) {TEXTS[s.claim]} | {s.points} | {share} | {_breaks(s)} |")
+                lines.append(f"| ({s.claim}) {TEXTS[s.claim]} | {s.points} | {share} | {_nearest(s)} | {_breaks(s)} |")
         lines.append("")
-    lines += ["Breaks along: the parameters whose upper and lower halves of the range differ most in the share of "
+    lines += ["Nearest the claim: at each point the claim's deciding number, worst over the claim's checks (every "
+              "dataset and N it looks at); the point whose number is nearest to what the claim needs, and the "
+              "range over all points.", "",
+              "Measures: " + "; ".join(f"({cid}) {m.what}" for cid, m in MEASURES.items()) + ".", "",
+              "Breaks along: the parameters whose upper and lower halves of the range differ most in the share of "
               "points where the claim holds (upper minus lower), with the points holding / decided in each half.", ""]
     return "\n".join(lines)
 
@@ -151,5 +180,9 @@ def write_outputs(out_dir: Path, summaries: list[ClaimSummary], labels: dict[str
     write_csv(paths["claims_map.csv"], [["source", "claim", "points_decided", "holds_share", "parameter",
                                          "upper_minus_lower"]]
               + [[s.source, s.claim, s.points, s.holds, k, v] for s in summaries for k, v in s.along.items()])
+    write_csv(paths["claims_map_nearest.csv"], [["source", "claim", "measure", "needed", "nearest", "nearest_point",
+                                                 "lowest", "highest"]]
+              + [[s.source, s.claim, MEASURES[s.claim].what, MEASURES[s.claim].needed,
+                  *(s.nearest or ("", "")), *(s.worst_range or ("", ""))] for s in summaries])
     save_figure(figure(summaries, labels), paths["claims_map.png"], paths["claims_map.pdf"])
     return paths

@@ -133,11 +133,13 @@ def stored_points(db: str | Path, roles: tuple[str, ...] | None = None) -> list[
     return [p for p in out if roles is None or p[1] in roles]
 
 
-def point_rows(db: str | Path, point: str) -> list[dict]:
-    """The stored runs of one point (status ok), in the report's order."""
+def point_rows(db: str | Path, point: str, *, complete: bool = False) -> list[dict]:
+    """The stored runs of one point (status ok), in the report's order; with `complete`, none unless every
+    run of the point is stored and ok (a point still running, or with a failed run, says nothing whole)."""
     with Store(db, create=False) as store:
         keys = {k for (k,) in store.conn.execute("SELECT key FROM point_runs WHERE point = ?", (point,))}
-        return [r for r in store.rows() if r["key"] in keys]
+        rows = [r for r in store.rows() if r["key"] in keys]
+    return [] if complete and len(rows) < len(keys) else rows
 
 
 def rows_of(store_rows: list[dict], tasks: list[Task]) -> list[dict]:
