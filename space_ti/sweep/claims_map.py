@@ -2,8 +2,8 @@
 point of sensitivity and calibration databases, the share of points where each claim holds, and along which
 parameters it breaks.
 
-A point is one Morris point or one calibration trial whose runs are all stored (test-half evaluations are
-left out: other maps). A claim the point's runs cannot decide (undecided) does not count. Beside the share,
+A point is one Morris point or one calibration trial whose runs are all stored, each configuration once
+(test-half evaluations are left out: other maps). A claim the point's runs cannot decide (undecided) does not count. Beside the share,
 each claim's deciding number (`space_ti.sweep.claims.MEASURES`), worst over the claim's checks at a point,
 is given for the point that came nearest to the claim and as its range over the points: how far the box is
 from a claim that holds nowhere. "Breaks along" compares, for each
@@ -38,9 +38,11 @@ class PointClaims:
 
 
 def point_claims(db: str | Path) -> tuple[list[PointClaims], int]:
-    """The complete points of a database, and how many of its points are not complete."""
+    """The complete points of a database, each configuration once (a calibration trial killed while running
+    is asked again as a new trial with the same parameters and runs), and how many points are not complete."""
+    latest = {tuple(sorted(params.items())): (name, params) for name, _, params in stored_points(db, ROLES)}
     out, incomplete = [], 0
-    for name, _, params in stored_points(db, ROLES):
+    for name, params in sorted(latest.values(), key=lambda point: point[0]):
         rows = point_rows(db, name, complete=True)
         if not rows:
             incomplete += 1
