@@ -237,7 +237,8 @@ def test_a_killed_calibration_resumes_with_its_stored_trials(tmp_path):
     res = cli("claims-map", db, "-o", tmp_path / "map", cwd=tmp_path)
     assert res.returncode == 0, res.stderr
     assert all((tmp_path / "map" / name).is_file() for name in OUTPUTS)
-    assert "runs.sqlite: 3 points\n" in (tmp_path / "map" / "claims_map.md").read_text(), "the trials, not the test half"
+    assert "runs.sqlite: 3 points\n" in (tmp_path / "map" / "claims_map.md").read_text(), \
+        "the trials, not the test half"
     con = sqlite3.connect(db)
     with con:  # a killed trial asked again: the same parameters and runs under a second name
         con.execute("INSERT INTO points SELECT 'trial-0099', role, params FROM points WHERE point = 'trial-0001'")

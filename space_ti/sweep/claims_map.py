@@ -3,12 +3,12 @@ point of sensitivity and calibration databases, the share of points where each c
 parameters it breaks.
 
 A point is one Morris point or one calibration trial whose runs are all stored, each configuration once
-(test-half evaluations are left out: other maps). A claim the point's runs cannot decide (undecided) does not count. Beside the share,
-each claim's deciding number (`space_ti.sweep.claims.MEASURES`), worst over the claim's checks at a point,
-is given for the point that came nearest to the claim and as its range over the points: how far the box is
-from a claim that holds nowhere. "Breaks along" compares, for each
-parameter, the share of points where the claim holds among those in the upper half of the parameter's
-range with the share in the lower half: a difference near -1 says the claim holds at low values only, near
+(test-half evaluations are left out: other maps). A claim the point's runs cannot decide (undecided) does
+not count. Beside the share, each claim's deciding number (`space_ti.sweep.claims.MEASURES`), worst over the
+claim's checks at a point, is given for the point that came nearest to the claim and as its range over the
+points: how far the box is from a claim that holds nowhere. "Breaks along" compares, for each parameter,
+the share of points where the claim holds among those in the upper half of the parameter's range with the
+share in the lower half: a difference near -1 says the claim holds at low values only, near
 +1 at high values only, near 0 that this parameter does not decide it.
 """
 
