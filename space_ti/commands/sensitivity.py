@@ -95,7 +95,8 @@ def main(args) -> int:
     start = time.perf_counter()
     stats = run_points(db, points, sweep="sensitivity", workers=workers, executor=args.executor,
                        scheduler=args.scheduler, quiet=args.quiet)
-    values = [table1.quantities(point_rows(db, name)) for name in names]
+    stored = point_rows(db, names)
+    values = [table1.quantities(stored[name]) for name in names]
     effects = sensitivity.analyse(box, x, values, args.levels, args.seed)
     header = [f"{trajectories} trajectories of {len(box) + 1} points, {args.levels} levels, design seed {args.seed}; "
               f"per point {runs // len(x)} runs: {planner.sample.describe()}",

@@ -255,10 +255,6 @@ class Measure:
         values = [v for v in map(self.value, claim.checks) if v is not None]
         return max(values, key=self.outside) if values else None
 
-    def nearest(self, values: list[float]) -> float:
-        """Of several points' worst values, the one nearest the range."""
-        return min(values, key=self.outside)
-
 
 def _number(key: str):
     return lambda chk: chk.get(key) if _finite(chk.get(key)) else None

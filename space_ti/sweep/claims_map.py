@@ -41,9 +41,11 @@ def point_claims(db: str | Path) -> tuple[list[PointClaims], int]:
     """The complete points of a database, each configuration once (a calibration trial killed while running
     is asked again as a new trial with the same parameters and runs), and how many points are not complete."""
     latest = {tuple(sorted(params.items())): (name, params) for name, _, params in stored_points(db, ROLES)}
+    points = sorted(latest.values(), key=lambda point: point[0])
+    runs = point_rows(db, [name for name, _ in points], complete=True)
     out, incomplete = [], 0
-    for name, params in sorted(latest.values(), key=lambda point: point[0]):
-        rows = point_rows(db, name, complete=True)
+    for name, params in points:
+        rows = runs[name]
         if not rows:
             incomplete += 1
             continue
@@ -96,8 +98,7 @@ def summarise(points: list[PointClaims]) -> list[ClaimSummary]:
             measured = [(p.worst[cid], p.point) for p in mine if p.worst.get(cid) is not None]
             nearest = worst_range = None
             if measured:
-                best = MEASURES[cid].nearest([v for v, _ in measured])
-                nearest = next((v, name) for v, name in measured if v == best)
+                nearest = min(measured, key=lambda m: MEASURES[cid].outside(m[0]))
                 worst_range = (min(v for v, _ in measured), max(v for v, _ in measured))
             out.append(ClaimSummary(source, cid, len(decided), _share([p.holds[cid] for p in decided]), along,
                                     halves, nearest, worst_range))

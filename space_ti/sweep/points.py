@@ -133,13 +133,16 @@ def stored_points(db: str | Path, roles: tuple[str, ...] | None = None) -> list[
     return [p for p in out if roles is None or p[1] in roles]
 
 
-def point_rows(db: str | Path, point: str, *, complete: bool = False) -> list[dict]:
-    """The stored runs of one point (status ok), in the report's order; with `complete`, none unless every
-    run of the point is stored and ok (a point still running, or with a failed run, says nothing whole)."""
+def point_rows(db: str | Path, points: list[str], *, complete: bool = False) -> dict[str, list[dict]]:
+    """The stored runs (status ok) of each point, in the report's order, the database read once; with
+    `complete`, none for a point unless every run of it is stored and ok (a point still running, or with a
+    failed run, says nothing whole)."""
     with Store(db, create=False) as store:
-        keys = {k for (k,) in store.conn.execute("SELECT key FROM point_runs WHERE point = ?", (point,))}
-        rows = [r for r in store.rows() if r["key"] in keys]
-    return [] if complete and len(rows) < len(keys) else rows
+        keys = {p: {k for (k,) in store.conn.execute("SELECT key FROM point_runs WHERE point = ?", (p,))}
+                for p in points}
+        rows = store.rows()
+    out = {p: [r for r in rows if r["key"] in keys[p]] for p in points}
+    return {p: [] if complete and len(out[p]) < len(keys[p]) else out[p] for p in points}
 
 
 def rows_of(store_rows: list[dict], tasks: list[Task]) -> list[dict]:
