@@ -1,6 +1,7 @@
 """The benchmark: throughput, per-stage times, the NumPy ratio, batching, start-up, memory, the paper
 sweep projected from a sample of it (`bench_sweep`), one calibration trial (`bench_calib`), and the live
-window's frame rate (`bench_live`), against the performance targets (`bench_targets`).
+window's frame rate (`bench_live`), the time of a trajectory-grid figure (`bench_figure`), against the
+performance targets (`bench_targets`); `bench_table` renders a result as the README's table.
 
 Every measurement runs in its own subprocess (`python -m space_ti.bench SPEC`), because Taichi's thread
 count is fixed per process and a process's peak memory (ru_maxrss) only grows. The setting is fixed here,
@@ -19,6 +20,7 @@ import tempfile
 import time
 
 from space_ti.bench_calib import calibration_trial, format_trial
+from space_ti.bench_figure import figure_time, format_figure
 from space_ti.bench_sweep import format_sweep, sweep_projection
 from space_ti.bench_targets import targets
 from space_ti.paths import maps_dir
@@ -214,7 +216,7 @@ def spawn(spec: dict, env: dict | None = None) -> dict:
 # ---------------------------------------------------------------------------------------------- suite
 def suite(quick: bool, log=print) -> dict:
     seconds = 0.5 if quick else 2.0
-    sizes = (16, 256, 4096) if quick else (16, 64, 256, 1024, 4096)
+    sizes = (16, 256, 1024, 4096) if quick else (16, 64, 256, 1024, 4096)
     maps = list(MAPS)
     res: dict = {"setting": {**SETTING, "method": "space"}, "quick": quick, "throughput": [], "batch": []}
 
@@ -257,6 +259,9 @@ def suite(quick: bool, log=print) -> dict:
     log("calibration: one trial of `space-ti calibrate` (the defaults on its training sample), 2 workers")
     res["calibration_trial"] = calibration_trial(quick, MAPS_DIR)
     log("  " + format_trial(res["calibration_trial"]))
+    log("figure: `space-ti figure fig3` with 2 workers, process start to the file written")
+    res["figure"] = figure_time(MAPS_DIR)
+    log("  " + format_figure(res["figure"]))
     from space_ti import bench_live
 
     log("live window: frames per second of LiveApp with a fixed script under Xvfb (KTH)")

@@ -6,11 +6,24 @@ from dataclasses import dataclass
 from typing import Callable
 
 
-def _throughput(res: dict, robots: int) -> dict | None:
-    """The one-thread throughput entry at N = robots on the suite's first map (the KTH floor)."""
+def _throughput(res: dict, robots: int, threads: int = 1) -> dict | None:
+    """The throughput entry at N = robots on the suite's first map (the KTH floor)."""
     first = res["throughput"][0]["map"] if res["throughput"] else None
-    return next((r for r in res["throughput"] if r["robots"] == robots and r["threads"] == 1 and r["map"] == first
-                 and "error" not in r), None)
+    return next((r for r in res["throughput"] if r["robots"] == robots and r["threads"] == threads
+                 and r["map"] == first and "error" not in r), None)
+
+
+def two_threads_ratio(res: dict, robots: int) -> float | None:
+    """Wall time of a tick on 2 threads over that on 1 (KTH, N = robots): what a user waits for."""
+    one, two = _throughput(res, robots), _throughput(res, robots, 2)
+    return two["ms_per_tick"] / one["ms_per_tick"] if one and two else None
+
+
+def _small_swarms_two_threads(res: dict) -> float | None:
+    """The worst two-thread ratio at N <= 256."""
+    ratios = [two_threads_ratio(res, n) for n in sorted({r["robots"] for r in res["throughput"]}) if n <= 256]
+    ratios = [r for r in ratios if r]
+    return max(ratios) if ratios else None
 
 
 def _rate_256(res: dict) -> float | None:
@@ -35,8 +48,9 @@ def _over_reference(res: dict) -> float | None:
     return r["cpu_robot_ticks_per_s"] / ref if ref else None
 
 
-def _batch_gain(res: dict) -> float | None:
-    b = next((b for b in res["batch"] if b["robots"] == 16 and b["threads"] == 2 and "error" not in b), None)
+def _batch_gain(res: dict, ticks: int | None = None) -> float | None:
+    b = next((b for b in res["batch"] if b["robots"] == 16 and b["threads"] == 2 and "error" not in b
+              and ticks in (None, b["ticks"])), None)
     return b["sequential_s"] / b["batched_s"] if b else None
 
 
@@ -47,6 +61,10 @@ def _sweep_minutes(res: dict) -> float | None:
 
 def _warm_startup(res: dict) -> float | None:
     return res.get("startup", {}).get("warm", {}).get("startup_s") or None
+
+
+def _figure_seconds(res: dict) -> float | None:
+    return res.get("figure", {}).get("seconds")
 
 
 @dataclass(frozen=True)
@@ -68,6 +86,19 @@ TARGETS = (
            lambda v: v >= 5, "{:.1f}x"),
     Target("full paper sweep projected under 90 min (2 workers)", _sweep_minutes, lambda v: v < 90, "{:.0f} min"),
     Target("first tick within 3 s of process start, warm cache", _warm_startup, lambda v: v <= 3, "{:.2f} s"),
+    # The second performance issue's: against the figures measured when it was filed (full sweep 61 min,
+    # `space-ti figure fig3` 45 s), and one swarm on both cores.
+    Target("N=16: batch of 20 seeds, 1000 ticks, >= 5x faster than 20 sequential runs (2 threads)",
+           lambda res: _batch_gain(res, 1000), lambda v: v >= 5, "{:.1f}x"),
+    Target("KTH N=4096: tick on 2 threads <= 0.6x the 1-thread tick (wall)",
+           lambda res: two_threads_ratio(res, 4096), lambda v: v <= 0.6, "{:.2f}x"),
+    Target("KTH N=1024: tick on 2 threads <= 0.7x the 1-thread tick (wall)",
+           lambda res: two_threads_ratio(res, 1024), lambda v: v <= 0.7, "{:.2f}x"),
+    Target("KTH N<=256: 2 threads no slower than 1 (wall, worst N, within 5 %)", _small_swarms_two_threads,
+           lambda v: v <= 1.05, "{:.2f}x"),
+    Target("full paper sweep projected at most 30 min (2 workers)", _sweep_minutes, lambda v: v <= 30,
+           "{:.0f} min"),
+    Target("space-ti figure fig3 (2 workers) at most 22.5 s", _figure_seconds, lambda v: v <= 22.5, "{:.1f} s"),
 )
 
 

@@ -12,13 +12,42 @@ def register(sub) -> None:
     p.add_argument("--quick", action="store_true",
                    help="fewer swarm sizes, shorter timings, 2 seeds a sample task (about 5 minutes)")
     p.add_argument("--json", metavar="out.json", help="write every figure to this file")
+    p.add_argument("--table", metavar="bench.json",
+                   help="measure nothing: print the README's tables from the figures of a saved --json run")
     p.set_defaults(func=main)
+
+
+def print_table(path: str) -> int:
+    import json
+
+    from space_ti.bench_table import markdown
+
+    try:
+        with open(path) as f:
+            res = json.load(f)
+    except OSError as exc:
+        raise SpaceError(f"cannot read {path}: {exc.strerror}") from None
+    except ValueError as exc:
+        raise SpaceError(f"{path} is not JSON: {exc}") from None
+    if not isinstance(res, dict) or not isinstance(res.get("throughput"), list):
+        raise SpaceError(f"{path} is not the JSON of `space-ti bench --json`: it has no throughput list")
+    try:
+        text = markdown(res)
+    except (KeyError, TypeError, ValueError) as exc:
+        raise SpaceError(f"{path} is not the JSON of `space-ti bench --json`: {exc!r} is missing or "
+                         "malformed") from None
+    print(text, end="")
+    return 0
 
 
 def main(args) -> int:
     from space_ti import bench
     from space_ti.sweep.preset import load_preset, map_specs
 
+    if args.table:
+        if args.json or args.quick:
+            raise SpaceError("--table measures nothing: it takes neither --quick nor --json")
+        return print_table(args.table)
     if args.json:
         check_output(args.json, (".json",), "benchmark figures")
     needed = [rel for rel, _ in bench.MAPS.values()]

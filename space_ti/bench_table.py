@@ -1,0 +1,126 @@
+"""A result of `bench.suite` (the JSON of `space-ti bench --json`) as the README's benchmark table: every row
+is read from the result's keys, so the table can be regenerated from a saved run (`space-ti bench --table`)
+and says only what that run measured. A figure the run lacks (a quick run has no 1000-tick batch) is left
+out of its row, and a target it lacks reads n/a. The targets are judged afresh from the figures, so a saved
+run is read against the targets of this version."""
+
+from __future__ import annotations
+
+from space_ti.bench_targets import targets, two_threads_ratio
+
+DATASETS = {"kth": "KTH", "houseexpo": "HouseExpo"}
+
+
+def _map_label(name: str) -> str:
+    prefix, _, rest = name.partition("-")
+    return f"{DATASETS.get(prefix, prefix)} {rest}"
+
+
+def _thread_word(threads: int) -> str:
+    return "1 thread" if threads == 1 else f"{threads} threads"
+
+
+def _throughput_rows(res: dict) -> list[tuple[str, str]]:
+    rows = []
+    maps = list(dict.fromkeys(r["map"] for r in res["throughput"]))
+    for name in maps:
+        for threads in sorted({r["threads"] for r in res["throughput"] if r["map"] == name}):
+            entries = [r for r in res["throughput"] if r["map"] == name and r["threads"] == threads]
+            ok = [r for r in entries if "error" not in r]
+            refused = [r for r in entries if "error" in r]
+            if not ok:
+                continue
+            sizes = " / ".join(str(r["robots"]) for r in ok)
+            rates = " / ".join(f"{r['cpu_robot_ticks_per_s']:,.0f}" for r in ok)
+            ms = " / ".join(f"{r['cpu_ms_per_tick']:.3f}" for r in ok)
+            figure = f"{rates} robot-ticks per CPU-s ({ms} ms a tick)"
+            for r in refused:
+                figure += f"; N = {r['robots']} not run ({r['error'].rsplit(': ', 1)[-1]})"
+            rows.append((f"{_map_label(name)}, N = {sizes}, {_thread_word(threads)}", figure))
+    first = maps[0] if maps else None
+    sizes = sorted({r["robots"] for r in res["throughput"] if r["map"] == first})
+    ratios = [(n, two_threads_ratio(res, n)) for n in sizes]
+    ratios = [(n, v) for n, v in ratios if v]
+    if ratios:
+        rows.append((f"2 threads against 1, wall time a tick, {_map_label(first)} N = "
+                     + " / ".join(str(n) for n, _ in ratios), " / ".join(f"{v:.2f}" for _, v in ratios) + "x"))
+    return rows
+
+
+def _one_thread(res: dict, robots: int) -> dict | None:
+    first = res["throughput"][0]["map"] if res["throughput"] else None
+    return next((r for r in res["throughput"] if r["map"] == first and r["robots"] == robots and r["threads"] == 1
+                 and "error" not in r), None)
+
+
+def _detail_rows(res: dict) -> list[tuple[str, str]]:
+    rows = []
+    first = res["throughput"][0]["map"] if res["throughput"] else ""
+    label = _map_label(first)
+    r16, r256, r4096 = _one_thread(res, 16), _one_thread(res, 256), _one_thread(res, 4096)
+    if r16 and r256:
+        share = r256["cpu_robot_ticks_per_s"] / r16["cpu_robot_ticks_per_s"]
+        rows.append((f"a robot's share of a tick, {label} N = 16 against N = 256", f"{share:.2f}x"))
+    updates = [r for r in (r16, r256) if r and r.get("field_update_ms") is not None]
+    if updates:
+        rows.append((f"D_f update, CPU time it adds to its tick, {label} N = "
+                     + " / ".join(str(r["robots"]) for r in updates),
+                     " / ".join(f"{r['field_update_ms']:.3f}" for r in updates) + " ms"))
+    if r256 and r4096:
+        rows.append(("N = 4096 tick against N = 256", f"{r4096['cpu_ms_per_tick'] / r256['cpu_ms_per_tick']:.1f}x"))
+    if r256 and r256.get("reference_robot_ticks_per_s"):
+        ref = r256["reference_robot_ticks_per_s"]
+        rows.append((f"NumPy reference, {label} N = 256", f"{ref:,.0f} robot-ticks per CPU-s: space-ti "
+                     f"{r256['cpu_robot_ticks_per_s'] / ref:.1f}x"))
+    for r in (r256, r4096):
+        if r and "stages_ms" in r:
+            stages = ", ".join(f"{k} {v:.3f}" for k, v in r["stages_ms"].items() if k != "launch_ms")
+            rows.append((f"stages at {label} N = {r['robots']}, CPU-ms a tick", stages))
+    return rows
+
+
+def _run_rows(res: dict) -> list[tuple[str, str]]:
+    rows = []
+    for b in res.get("batch", []):
+        if "error" in b:
+            continue
+        what = f"batch of {b['envs']} seeds at N = {b['robots']}, {b['ticks']} ticks, {_thread_word(b['threads'])}"
+        rows.append((what,
+                     f"{b['batched_s']:.2f} s against {b['sequential_s']:.2f} s one after another: "
+                     f"{b['sequential_s'] / b['batched_s']:.1f}x (stepping alone "
+                     f"{b['sequential_step_s'] / b['batched_step_s']:.1f}x)"))
+    start = res.get("startup", {})
+    if "startup_s" in start.get("cold", {}) and "startup_s" in start.get("warm", {}):
+        first = res["throughput"][0]["map"] if res.get("throughput") else ""
+        rows.append((f"start-up to the first tick, {_map_label(first)} N = 256",
+                     f"{start['cold']['startup_s']:.2f} s cold, {start['warm']['startup_s']:.2f} s with a warm "
+                     f"Taichi cache"))
+    s = res.get("sweep")
+    if s and s.get("projected_s"):
+        rows.append((f"paper sweep sample ({s['sample_runs']} runs, 2 workers)",
+                     f"{s['seconds']:.0f} s, {s['per_worker_stepping_robot_ticks_per_s']:,.0f} robot-ticks/s per "
+                     f"worker while stepping; the full sweep projected at {s['projected_s'] / 60:.0f} min"))
+    c = res.get("calibration_trial")
+    if c and not c.get("failed"):
+        rows.append((f"one calibration trial ({c['runs']} runs, {c['workers']} workers)",
+                     f"{c['seconds']:.0f} s; {c['projected_trials']} trials of it projected at "
+                     f"{c['projected_study_s'] / 3600:.1f} h"))
+    f = res.get("figure")
+    if f and "seconds" in f:
+        rows.append((f"space-ti figure {f['preset']}, {f['workers']} workers", f"{f['seconds']:.1f} s"))
+    live = [r for r in res.get("live", []) if "error" not in r]
+    if live:
+        rows.append((f"live window under Xvfb, {_map_label(live[0]['map']).split()[0]}",
+                     ", ".join(f"{r['fps']:.1f} frames/s at N = {r['robots']}" for r in live)))
+    return rows
+
+
+def markdown(res: dict) -> str:
+    """The figures table, then the targets table, as Markdown."""
+    rows = _throughput_rows(res) + _detail_rows(res) + _run_rows(res)
+    lines = ["| what | figure |", "|---|---|"] + [f"| {what} | {figure} |" for what, figure in rows]
+    lines += ["", "| target | this run | |", "|---|---|---|"]
+    for t in targets(res):
+        state = "met" if t["met"] else "missed" if t["met"] is False else "not measured"
+        lines.append(f"| {t['name']} | {t['value']} | {state} |")
+    return "\n".join(lines) + "\n"

@@ -1,0 +1,84 @@
+"""The bench's table and targets from a hand-built result: every row is read from the result's keys, and
+a figure the result lacks leaves its target unjudged rather than met."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+
+from space_ti.bench_table import markdown
+from space_ti.bench_targets import targets, two_threads_ratio
+
+
+def throughput(robots, threads, ms, name="kth-50010539", **extra):
+    return {"map": name, "robots": robots, "threads": threads, "ms_per_tick": ms, "cpu_ms_per_tick": ms,
+            "cpu_robot_ticks_per_s": robots / ms * 1e3, "robot_ticks_per_s": robots / ms * 1e3, **extra}
+
+
+def result():
+    return {
+        "throughput": [
+            throughput(16, 1, 0.050, field_update_ms=0.3),
+            throughput(256, 1, 0.500, field_update_ms=0.4, reference_robot_ticks_per_s=5000.0,
+                       stages_ms={"sense": 0.2, "collide": 0.1, "launch_ms": 0.07}),
+            throughput(4096, 1, 10.0),
+            throughput(16, 2, 0.052),
+            throughput(256, 2, 0.600),
+            throughput(4096, 2, 5.0),
+            throughput(16, 1, 0.030, name="houseexpo-0a1b29db"),
+            {"map": "houseexpo-0a1b29db", "robots": 4096, "threads": 1,
+             "error": "4096 robots do not fit in the start area of 0a1b: room for 2340"},
+        ],
+        "batch": [{"robots": 16, "envs": 20, "ticks": 1000, "threads": 2, "batched_s": 1.0, "sequential_s": 4.0,
+                   "batched_step_s": 0.5, "sequential_step_s": 1.0}],
+        "figure": {"preset": "fig3", "workers": 2, "seconds": 30.0},
+    }
+
+
+def test_the_table_says_what_the_result_holds():
+    figures, _ = markdown(result()).split("\n\n")
+    rows = {line.split(" | ")[0].lstrip("| "): line for line in figures.splitlines()[2:]}
+    assert ("320,000 / 512,000 / 409,600 robot-ticks per CPU-s (0.050 / 0.500 / 10.000 ms a tick)"
+            in rows["KTH 50010539, N = 16 / 256 / 4096, 1 thread"])
+    assert rows["HouseExpo 0a1b29db, N = 16, 1 thread"].endswith("N = 4096 not run (room for 2340) |")
+    assert "1.04 / 1.20 / 0.50x" in rows["2 threads against 1, wall time a tick, KTH 50010539 N = 16 / 256 / 4096"]
+    assert "1.60x" in rows["a robot's share of a tick, KTH 50010539 N = 16 against N = 256"]  # 3.125 / 1.953 us
+    assert "0.300 / 0.400 ms" in rows["D_f update, CPU time it adds to its tick, KTH 50010539 N = 16 / 256"]
+    assert "space-ti 102.4x" in rows["NumPy reference, KTH 50010539 N = 256"]
+    assert rows["stages at KTH 50010539 N = 256, CPU-ms a tick"].endswith("sense 0.200, collide 0.100 |")
+    assert "4.0x (stepping alone 2.0x)" in rows["batch of 20 seeds at N = 16, 1000 ticks, 2 threads"]
+    assert "30.0 s" in rows["space-ti figure fig3, 2 workers"]
+    assert not any(r.startswith("live window") or r.startswith("paper sweep") for r in rows)  # not in the result
+
+
+def test_targets_are_judged_from_the_figures_and_unmeasured_ones_are_not_met():
+    res = result()
+    assert two_threads_ratio(res, 4096) == 0.5 and two_threads_ratio(res, 1024) is None
+    got = {t["name"]: t for t in targets(res)}
+    assert got["KTH N=4096: tick on 2 threads <= 0.6x the 1-thread tick (wall)"]["met"] is True
+    assert got["KTH N=1024: tick on 2 threads <= 0.7x the 1-thread tick (wall)"]["met"] is None
+    worst_small = got["KTH N<=256: 2 threads no slower than 1 (wall, worst N, within 5 %)"]
+    assert (worst_small["value"], worst_small["met"]) == ("1.20x", False)
+    assert got["KTH N=16: per-robot cost of a tick <= 1.5x N=256 (1 thread, per CPU-second)"]["met"] is False
+    assert got["N=16: batch of 20 seeds, 1000 ticks, >= 5x faster than 20 sequential runs (2 threads)"]["met"] is False
+    assert got["space-ti figure fig3 (2 workers) at most 22.5 s"]["met"] is False
+    assert got["full paper sweep projected at most 30 min (2 workers)"]["met"] is None
+    table = markdown(res)
+    assert "| full paper sweep projected at most 30 min (2 workers) | n/a | not measured |" in table
+
+
+def test_bench_table_prints_the_tables_of_a_saved_run(tmp_path):
+    path = tmp_path / "bench.json"
+    path.write_text(json.dumps(result()))
+    proc = subprocess.run([sys.executable, "-m", "space_ti.cli", "bench", "--table", str(path)],
+                          capture_output=True, text=True)
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stdout == markdown(result())
+
+
+def test_the_figure_timing_reports_a_figure_that_could_not_be_made(tmp_path):
+    from space_ti.bench_figure import figure_time
+
+    r = figure_time(tmp_path)  # a maps folder without the preset's floor
+    assert "seconds" not in r and "50010539.world" in r["error"] and "not found" in r["error"]
