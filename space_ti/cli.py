@@ -18,7 +18,7 @@ os.environ.setdefault("ENABLE_TAICHI_HEADER_PRINT", "0")
 from space_ti.errors import SpaceError  # noqa: E402
 
 COMMANDS = ["run", "maps", "methods", "params", "sweep", "report", "reproduce", "sensitivity",
-            "calibrate", "claims_map", "figure", "video", "live", "bench"]
+            "calibrate", "claims_map", "point_config", "figure", "video", "live", "bench"]
 
 
 class Parser(argparse.ArgumentParser):

@@ -254,6 +254,17 @@ def test_a_killed_calibration_resumes_with_its_stored_trials(tmp_path):
     assert "runs.sqlite: 2 points (1 point left out: not all runs stored and ok)" in \
         (tmp_path / "map" / "claims_map.md").read_text(), "a trial with a run missing says nothing whole"
 
+    from space_ti.sweep.points import stored_points
+
+    res = cli("point-config", db, "trial-0001", "-o", tmp_path / "t1.toml", cwd=tmp_path)
+    assert res.returncode == 0, res.stderr
+    params = next(p for name, _, p in stored_points(db) if name == "trial-0001")
+    config = load_config(tmp_path / "t1.toml")
+    assert set(params) == {"w_n", "d_n"} and all(getattr(config, k) == v for k, v in params.items())
+    res = cli("point-config", db, "trial-0042", "-o", tmp_path / "t42.toml", cwd=tmp_path)
+    assert res.returncode == 2 and res.stderr.count("\n") == 1 and "no point 'trial-0042'" in res.stderr
+    assert not (tmp_path / "t42.toml").exists()
+
 
 def test_the_calibrated_file_is_used_by_run_sweep_and_reproduce(tmp_path, monkeypatch):
     from space_ti.cli import main
