@@ -77,6 +77,33 @@ def test_workers_keep_to_one_state_key_while_it_lasts():
     assert not groups
 
 
+
+def test_a_worker_that_moves_to_another_state_key_is_a_fresh_process(monkeypatch):
+    """Each state a worker builds is the first of its process, the one Taichi's offline cache can serve;
+    tasks of one key stay on one worker process, which reuses their state."""
+    from concurrent.futures import ThreadPoolExecutor
+    from types import SimpleNamespace
+
+    from space_ti.sweep import runner
+
+    made, ran = [], []
+
+    def lane():
+        made.append(ThreadPoolExecutor(max_workers=1))
+        return made[-1]
+
+    def run(task):
+        ran.append((task["key"], len(made)))
+        return {"results": []}
+
+    monkeypatch.setattr(runner, "new_lane", lane)
+    monkeypatch.setattr(runner, "run_task", run)
+    tasks = [SimpleNamespace(state_key=k, to_dict=lambda k=k: {"key": k}) for k in "aabbb"]
+    done = []
+    runner._local(tasks, 1, lambda task, out: done.append(task.state_key))
+    assert ran == [("b", 1), ("b", 1), ("b", 1), ("a", 2), ("a", 2)]
+    assert done == list("bbbaa") and len(made) == 2
+
 def test_expanded_tasks_carry_their_grid_and_state_key(tmp_path):
     from space_ti.scenes import make_plan
 

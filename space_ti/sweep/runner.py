@@ -125,13 +125,18 @@ class _Groups:
         return task
 
 
+def new_lane() -> ProcessPoolExecutor:
+    """A single-process pool of one spawned worker with one Taichi thread."""
+    ctx = multiprocessing.get_context("spawn")  # Taichi hangs in a child forked after ti.init
+    return ProcessPoolExecutor(max_workers=1, mp_context=ctx, initializer=init_worker)
+
+
 @contextmanager
 def worker_lanes(count: int):
-    """`count` single-process pools of spawned workers with one Taichi thread each, so the caller decides
-    which worker runs which task. Leaving the block by an exception terminates the tasks in flight."""
-    ctx = multiprocessing.get_context("spawn")  # Taichi hangs in a child forked after ti.init
-    lanes = [ProcessPoolExecutor(max_workers=1, mp_context=ctx, initializer=init_worker)
-             for _ in range(max(1, count))]
+    """`count` single-process pools (`new_lane`), so the caller decides which worker runs which task and
+    may replace a lane's worker between tasks. Leaving the block by an exception terminates the tasks in
+    flight."""
+    lanes = [new_lane() for _ in range(max(1, count))]
     clean = False
     try:
         yield lanes
@@ -154,12 +159,19 @@ def _local(todo: list[Task], workers: int, consume) -> None:
         running_tasks: dict[int, Task] = {}
         # Each worker holds one task at a time, so an interrupt leaves nothing half-submitted behind.
         while groups or running:
-            for lane, pool in enumerate(lanes):
+            for lane in range(len(lanes)):
                 if groups and lane not in running.values():
                     busy = {last_key[i] for i in running.values()}
                     task = groups.take(last_key[lane], busy)
+                    if last_key[lane] not in (None, task.state_key):
+                        # A new state key means a new state and its kernels. Taichi's offline cache finds
+                        # a kernel compiled for the first state a process makes, but not for a later one
+                        # (its fields have other ids), so a fresh worker loads in seconds what the old one
+                        # would compile again (docs/performance.md).
+                        lanes[lane].shutdown(wait=True)
+                        lanes[lane] = new_lane()
                     last_key[lane] = task.state_key
-                    running[pool.submit(run_task, task.to_dict())] = lane
+                    running[lanes[lane].submit(run_task, task.to_dict())] = lane
                     running_tasks[lane] = task
             finished, _ = wait(running, return_when=FIRST_COMPLETED)
             for fut in finished:
