@@ -237,7 +237,7 @@ def suite(quick: bool, log=print) -> dict:
                 log("  " + _fmt_throughput(r))
 
     log("batched environments vs the same seeds one after another")
-    for n, envs, ticks in ((16, 20, 300 if quick else 1000), (256, 4 if quick else 8, 40 if quick else 100)):
+    for n, envs, ticks in ((16, 20, 1000), (256, 4 if quick else 8, 40 if quick else 100)):
         for threads in ((2,) if quick else (1, 2)):
             r = spawn(dict(kind="batch", map=maps[0], robots=n, envs=envs, ticks=ticks, threads=threads,
                            seconds=seconds))
