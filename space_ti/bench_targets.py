@@ -98,7 +98,8 @@ TARGETS = (
            lambda v: v <= 1.05, "{:.2f}x"),
     Target("full paper sweep projected at most 30 min (2 workers)", _sweep_minutes, lambda v: v <= 30,
            "{:.0f} min"),
-    Target("space-ti figure fig3 (2 workers) at most 22.5 s", _figure_seconds, lambda v: v <= 22.5, "{:.1f} s"),
+    Target("space-ti figure fig3 (2 workers, warm Taichi cache) at most 22.5 s", _figure_seconds,
+           lambda v: v <= 22.5, "{:.1f} s"),
 )
 
 

@@ -32,7 +32,7 @@ def result():
         ],
         "batch": [{"robots": 16, "envs": 20, "ticks": 1000, "threads": 2, "batched_s": 1.0, "sequential_s": 4.0,
                    "batched_step_s": 0.5, "sequential_step_s": 1.0}],
-        "figure": {"preset": "fig3", "workers": 2, "seconds": 30.0},
+        "figure": {"preset": "fig3", "workers": 2, "cold_s": 50.0, "seconds": 30.0},
     }
 
 
@@ -48,7 +48,7 @@ def test_the_table_says_what_the_result_holds():
     assert "space-ti 102.4x" in rows["NumPy reference, KTH 50010539 N = 256"]
     assert rows["stages at KTH 50010539 N = 256, CPU-ms a tick"].endswith("sense 0.200, collide 0.100 |")
     assert "4.0x (stepping alone 2.0x)" in rows["batch of 20 seeds at N = 16, 1000 ticks, 2 threads"]
-    assert "30.0 s" in rows["space-ti figure fig3, 2 workers"]
+    assert "50.0 s with an empty Taichi cache, 30.0 s with a warm one" in rows["space-ti figure fig3, 2 workers"]
     assert not any(r.startswith("live window") or r.startswith("paper sweep") for r in rows)  # not in the result
 
 
@@ -62,7 +62,7 @@ def test_targets_are_judged_from_the_figures_and_unmeasured_ones_are_not_met():
     assert (worst_small["value"], worst_small["met"]) == ("1.20x", False)
     assert got["KTH N=16: per-robot cost of a tick <= 1.5x N=256 (1 thread, per CPU-second)"]["met"] is False
     assert got["N=16: batch of 20 seeds, 1000 ticks, >= 5x faster than 20 sequential runs (2 threads)"]["met"] is False
-    assert got["space-ti figure fig3 (2 workers) at most 22.5 s"]["met"] is False
+    assert got["space-ti figure fig3 (2 workers, warm Taichi cache) at most 22.5 s"]["met"] is False
     assert got["full paper sweep projected at most 30 min (2 workers)"]["met"] is None
     table = markdown(res)
     assert "| full paper sweep projected at most 30 min (2 workers) | n/a | not measured |" in table
