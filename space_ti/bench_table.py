@@ -6,7 +6,7 @@ run is read against the targets of this version."""
 
 from __future__ import annotations
 
-from space_ti.bench_targets import targets, two_threads_ratio
+from space_ti.bench_targets import targets, throughput_entry, two_threads_ratio
 
 DATASETS = {"kth": "KTH", "houseexpo": "HouseExpo"}
 
@@ -47,17 +47,11 @@ def _throughput_rows(res: dict) -> list[tuple[str, str]]:
     return rows
 
 
-def _one_thread(res: dict, robots: int) -> dict | None:
-    first = res["throughput"][0]["map"] if res["throughput"] else None
-    return next((r for r in res["throughput"] if r["map"] == first and r["robots"] == robots and r["threads"] == 1
-                 and "error" not in r), None)
-
-
 def _detail_rows(res: dict) -> list[tuple[str, str]]:
     rows = []
     first = res["throughput"][0]["map"] if res["throughput"] else ""
     label = _map_label(first)
-    r16, r256, r4096 = _one_thread(res, 16), _one_thread(res, 256), _one_thread(res, 4096)
+    r16, r256, r4096 = (throughput_entry(res, n) for n in (16, 256, 4096))
     if r16 and r256:
         share = r256["cpu_robot_ticks_per_s"] / r16["cpu_robot_ticks_per_s"]
         rows.append((f"a robot's share of a tick, {label} N = 16 against N = 256", f"{share:.2f}x"))

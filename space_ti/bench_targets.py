@@ -6,7 +6,7 @@ from dataclasses import dataclass
 from typing import Callable
 
 
-def _throughput(res: dict, robots: int, threads: int = 1) -> dict | None:
+def throughput_entry(res: dict, robots: int, threads: int = 1) -> dict | None:
     """The throughput entry at N = robots on the suite's first map (the KTH floor)."""
     first = res["throughput"][0]["map"] if res["throughput"] else None
     return next((r for r in res["throughput"] if r["robots"] == robots and r["threads"] == threads
@@ -15,7 +15,7 @@ def _throughput(res: dict, robots: int, threads: int = 1) -> dict | None:
 
 def two_threads_ratio(res: dict, robots: int) -> float | None:
     """Wall time of a tick on 2 threads over that on 1 (KTH, N = robots): what a user waits for."""
-    one, two = _throughput(res, robots), _throughput(res, robots, 2)
+    one, two = throughput_entry(res, robots), throughput_entry(res, robots, 2)
     return two["ms_per_tick"] / one["ms_per_tick"] if one and two else None
 
 
@@ -27,23 +27,23 @@ def _small_swarms_two_threads(res: dict) -> float | None:
 
 
 def _rate_256(res: dict) -> float | None:
-    r = _throughput(res, 256)
+    r = throughput_entry(res, 256)
     return r["cpu_robot_ticks_per_s"] if r else None
 
 
 def _small_swarm_cost(res: dict) -> float | None:
     """Per-robot cost of a tick at N = 16 over that at N = 256."""
-    r16, r256 = _throughput(res, 16), _throughput(res, 256)
+    r16, r256 = throughput_entry(res, 16), throughput_entry(res, 256)
     return r256["cpu_robot_ticks_per_s"] / r16["cpu_robot_ticks_per_s"] if r16 and r256 else None
 
 
 def _ratio_4096(res: dict) -> float | None:
-    r256, r4096 = _throughput(res, 256), _throughput(res, 4096)
+    r256, r4096 = throughput_entry(res, 256), throughput_entry(res, 4096)
     return r4096["cpu_ms_per_tick"] / r256["cpu_ms_per_tick"] if r256 and r4096 else None
 
 
 def _over_reference(res: dict) -> float | None:
-    r = _throughput(res, 256)
+    r = throughput_entry(res, 256)
     ref = r.get("reference_robot_ticks_per_s") if r else None
     return r["cpu_robot_ticks_per_s"] / ref if ref else None
 
