@@ -6,7 +6,7 @@ run is read against the targets of this version."""
 
 from __future__ import annotations
 
-from space_ti.bench_targets import targets, throughput_entry, two_threads_ratio
+from space_ti.bench_targets import first_map, targets, throughput_entry, two_threads_ratio
 
 DATASETS = {"kth": "KTH", "houseexpo": "HouseExpo"}
 
@@ -37,7 +37,7 @@ def _throughput_rows(res: dict) -> list[tuple[str, str]]:
             for r in refused:
                 figure += f"; N = {r['robots']} not run ({r['error'].rsplit(': ', 1)[-1]})"
             rows.append((f"{_map_label(name)}, N = {sizes}, {_thread_word(threads)}", figure))
-    first = maps[0] if maps else None
+    first = first_map(res)
     sizes = sorted({r["robots"] for r in res["throughput"] if r["map"] == first})
     ratios = [(n, two_threads_ratio(res, n)) for n in sizes]
     ratios = [(n, v) for n, v in ratios if v]
@@ -49,8 +49,7 @@ def _throughput_rows(res: dict) -> list[tuple[str, str]]:
 
 def _detail_rows(res: dict) -> list[tuple[str, str]]:
     rows = []
-    first = res["throughput"][0]["map"] if res["throughput"] else ""
-    label = _map_label(first)
+    label = _map_label(first_map(res) or "")
     r16, r256, r4096 = (throughput_entry(res, n) for n in (16, 256, 4096))
     if r16 and r256:
         share = r256["cpu_robot_ticks_per_s"] / r16["cpu_robot_ticks_per_s"]
@@ -85,8 +84,7 @@ def _run_rows(res: dict) -> list[tuple[str, str]]:
                      f"{b['sequential_step_s'] / b['batched_step_s']:.1f}x)"))
     start = res.get("startup", {})
     if "startup_s" in start.get("cold", {}) and "startup_s" in start.get("warm", {}):
-        first = res["throughput"][0]["map"] if res.get("throughput") else ""
-        rows.append((f"start-up to the first tick, {_map_label(first)} N = 256",
+        rows.append((f"start-up to the first tick, {_map_label(first_map(res) or '')} N = 256",
                      f"{start['cold']['startup_s']:.2f} s cold, {start['warm']['startup_s']:.2f} s with a warm "
                      f"Taichi cache"))
     s = res.get("sweep")

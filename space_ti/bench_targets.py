@@ -6,9 +6,14 @@ from dataclasses import dataclass
 from typing import Callable
 
 
+def first_map(res: dict) -> str | None:
+    """The suite's first map (the KTH floor), where the targets are measured."""
+    return res["throughput"][0]["map"] if res["throughput"] else None
+
+
 def throughput_entry(res: dict, robots: int, threads: int = 1) -> dict | None:
-    """The throughput entry at N = robots on the suite's first map (the KTH floor)."""
-    first = res["throughput"][0]["map"] if res["throughput"] else None
+    """The throughput entry at N = robots on the suite's first map."""
+    first = first_map(res)
     return next((r for r in res["throughput"] if r["robots"] == robots and r["threads"] == threads
                  and r["map"] == first and "error" not in r), None)
 

@@ -16,8 +16,8 @@ def register(sub) -> None:
 
 
 def point_params(db: str | Path, name: str) -> dict[str, float]:
-    """The point's parameters, whole-numbered ones as integers, checked as a configuration."""
-    from space_ti.config import SimConfig
+    """The point's parameters, whole-numbered ones as integers (`write_calibrated` checks them as a
+    configuration before it writes)."""
     from space_ti.errors import SpaceError
     from space_ti.sweep.bounds import BOUNDS
     from space_ti.sweep.points import stored_points
@@ -29,9 +29,7 @@ def point_params(db: str | Path, name: str) -> dict[str, float]:
         listed = ", ".join(list(points)[:3]) + (", ..." if len(points) > 3 else "")
         raise SpaceError(f"{db}: no point {name!r} (it has {len(points)}: {listed})")
     whole = {b.name for b in BOUNDS if b.whole}
-    params = {k: int(round(v)) if k in whole else float(v) for k, v in points[name].items()}
-    SimConfig().replace(**params)
-    return params
+    return {k: int(round(v)) if k in whole else float(v) for k, v in points[name].items()}
 
 
 def main(args) -> int:

@@ -141,7 +141,14 @@ def point_rows(db: str | Path, points: list[str], *, complete: bool = False) -> 
         keys = {p: {k for (k,) in store.conn.execute("SELECT key FROM point_runs WHERE point = ?", (p,))}
                 for p in points}
         rows = store.rows()
-    out = {p: [r for r in rows if r["key"] in keys[p]] for p in points}
+    owners: dict[str, list[str]] = {}  # a run belongs to every point of its configuration
+    for p in points:
+        for k in keys[p]:
+            owners.setdefault(k, []).append(p)
+    out: dict[str, list[dict]] = {p: [] for p in points}
+    for r in rows:
+        for p in owners.get(r["key"], ()):
+            out[p].append(r)
     return {p: [] if complete and len(out[p]) < len(keys[p]) else out[p] for p in points}
 
 
