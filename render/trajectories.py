@@ -19,6 +19,7 @@ from space_ti.render.frame import FREE, TEXT, Picture, compose, length_label, ni
 from space_ti.render.trails import add_paths
 
 MIN_PER_PASS, MAX_PER_PASS = 0.03, 0.4
+PROGRESS_TICKS = 500  # ticks per launch between progress reports
 
 FIGURE_SUFFIXES = (".png", ".pdf", ".svg")
 # How the paper names the methods in its figures.
@@ -45,8 +46,9 @@ def check_ticks(ticks: list[int]) -> list[int]:
 
 def run_methods(plan, methods: list[str], robots: int, ticks: list[int], seed: int, config,
                 threads: int | None = None, progress: bool = True, workers: int = 1) -> list[MethodRun]:
-    """One run per method, same seed. With `workers` > 1 the rows run at once in spawned worker processes
-    of one Taichi thread each; a run does not depend on its thread count, so the rows are the same."""
+    """One run per method, same seed. With `workers` > 1 the rows run at once, each in a spawned worker
+    process of its own with one Taichi thread; a run does not depend on its thread count, so the rows are
+    the same."""
     from tqdm import tqdm
 
     from space_ti.scenes import Scene
@@ -61,16 +63,14 @@ def run_methods(plan, methods: list[str], robots: int, ticks: list[int], seed: i
                desc="simulating")
     try:
         if workers > 1 and len(methods) > 1:
-            from space_ti.sweep.runner import worker_lanes
+            from space_ti.sweep.runner import each_in_fresh_worker
 
-            with worker_lanes(min(workers, len(methods))) as lanes:
-                futures = [lanes[k % len(lanes)].submit(run_method, plan, m, robots, ticks, seed, config, 1)
-                           for k, m in enumerate(methods)]
-                runs = []
-                for fut in futures:
-                    runs.append(fut.result())
-                    bar.update(ticks[-1])
-                return runs
+            calls = [(plan, m, robots, ticks, seed, config, 1) for m in methods]
+            runs: list = [None] * len(methods)
+            for k, run in each_in_fresh_worker(run_method, calls, workers):
+                runs[k] = run
+                bar.update(ticks[-1])
+            return runs
         runs = []
         for m in methods:
             bar.set_postfix_str(m)
@@ -86,22 +86,19 @@ def run_method(plan, method: str, robots: int, ticks: list[int], seed: int, conf
     from space_ti.scenes import Scene
     from space_ti.simulation import Simulation
 
-    # Poses are sampled tick by tick rather than recorded in the kernel: a launch is cheap next to a
-    # tick of hundreds of robots, and the runs then share compiled kernels with every other command.
-    sim = Simulation(Scene(plan, method, robots), config, seed, stop_at_target=False, threads=threads)
+    # The kernel records the poses as it steps: copying them out tick by tick cost more than the ticks.
+    sim = Simulation(Scene(plan, method, robots), config, seed, stop_at_target=False, threads=threads,
+                     record=True)
     try:
-        poses = np.empty((ticks[-1] + 1, robots, 2), np.float32)
-        poses[0] = sim.positions(0)
         known, cover = [], []
         for t in ticks:
             while sim.ticks_done < t:
-                sim.step(1)
-                poses[sim.ticks_done] = sim.positions(0)
-                if sim.ticks_done % 100 == 0:
-                    advanced(100)
+                n = min(t - sim.ticks_done, PROGRESS_TICKS)
+                sim.step(n)
+                advanced(n)
             known.append(sim.known_map(0).copy())
             cover.append(sim.coverage(0))
-        advanced(ticks[-1] % 100)
+        poses = sim.trajectory(0)[:, :, :2].copy()
         return MethodRun(method, ticks, known, cover, poses)
     finally:
         sim.close()

@@ -176,9 +176,19 @@ def test_snapshot_shows_the_robots_where_the_simulation_has_them(plan, tmp_path)
         sim.close()
 
 
-def test_runs_capture_the_map_growing_and_the_whole_path(runs):
+def test_runs_capture_the_map_growing_and_the_whole_path(plan, runs):
+    from space_ti.scenes import Scene
+    from space_ti.simulation import Simulation
+
     for run in runs:
         assert run.poses.shape == (101, ROBOTS, 2)
+        sim = Simulation(Scene(plan, run.method, ROBOTS), CONFIG, seed=1, stop_at_target=False)
+        try:
+            for t in (1, 60):
+                sim.step(t - sim.ticks_done)
+                assert np.array_equal(run.poses[t], sim.positions()), "the recorded poses are the run's"
+        finally:
+            sim.close()
         explored = [int((k == 1).sum()) for k in run.known]
         assert explored[0] < explored[1] < explored[2]
         assert run.coverage[0] < run.coverage[2]

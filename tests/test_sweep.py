@@ -104,6 +104,28 @@ def test_a_worker_that_moves_to_another_state_key_is_a_fresh_process(monkeypatch
     assert ran == [("b", 1), ("b", 1), ("b", 1), ("a", 2), ("a", 2)]
     assert done == list("bbbaa") and len(made) == 2
 
+
+def test_each_call_in_fresh_workers_has_a_worker_process_of_its_own(monkeypatch):
+    """A figure's rows each make a state of their own, so each must be the first state of its process."""
+    from concurrent.futures import ThreadPoolExecutor
+
+    from space_ti.sweep import runner
+
+    class Lane(ThreadPoolExecutor):
+        def __init__(self):
+            super().__init__(max_workers=1)
+            self.calls = 0
+
+        def submit(self, *args, **kwargs):
+            self.calls += 1
+            return super().submit(*args, **kwargs)
+
+    made = []
+    monkeypatch.setattr(runner, "new_lane", lambda: made.append(Lane()) or made[-1])
+    assert dict(runner.each_in_fresh_worker(pow, [(k, 2) for k in range(5)], 2)) == {k: k * k for k in range(5)}
+    assert len(made) == 5 and all(lane.calls == 1 for lane in made)
+
+
 def test_expanded_tasks_carry_their_grid_and_state_key(tmp_path):
     from space_ti.scenes import make_plan
 

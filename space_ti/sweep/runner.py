@@ -151,6 +151,29 @@ def worker_lanes(count: int):
             pool.shutdown(wait=True, cancel_futures=True)
 
 
+def each_in_fresh_worker(fn, calls: list[tuple], workers: int):
+    """Yield (k, fn(*calls[k])) as each call finishes, `workers` at a time, every call in a worker process of
+    its own: a process finds in Taichi's offline cache only the kernels of the first state it makes (see
+    `_local`), so a call that makes a state of its own loads in seconds what a used worker compiles again."""
+    with worker_lanes(min(workers, len(calls))) as lanes:
+        used = [False] * len(lanes)
+        running: dict = {}  # future -> (lane, k)
+        k = 0
+        while k < len(calls) or running:
+            for lane in range(len(lanes)):
+                if k < len(calls) and lane not in {ln for ln, _ in running.values()}:
+                    if used[lane]:
+                        lanes[lane].shutdown(wait=True)
+                        lanes[lane] = new_lane()
+                    used[lane] = True
+                    running[lanes[lane].submit(fn, *calls[k])] = (lane, k)
+                    k += 1
+            finished, _ = wait(running, return_when=FIRST_COMPLETED)
+            for fut in finished:
+                _, done = running.pop(fut)
+                yield done, fut.result()
+
+
 def _local(todo: list[Task], workers: int, consume) -> None:
     with worker_lanes(min(workers, len(todo))) as lanes:
         groups = _Groups(todo)
