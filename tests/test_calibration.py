@@ -167,6 +167,16 @@ def test_the_claims_map_says_how_near_the_points_came_to_a_claim_that_holds_nowh
     assert s.claim == "2" and s.nearest == (3.2, "p1") and s.worst_range == (1.5, 30.0)
 
 
+def test_the_trade_off_puts_a_point_in_the_box_only_where_both_claims_hold():
+    from space_ti.sweep.claims_map import PointClaims, tradeoff
+
+    points = [PointClaims("db", name, {}, {}, worst) for name, worst in (
+        ("both", {"4": 1.5, "5": 2.0}), ("slow", {"4": 6.0, "5": 2.0}), ("unsafe", {"4": 0.5, "5": 1.1}),
+        ("no delta", {"5": 2.0}), ("no ratio", {"4": 1.0, "5": None}))]
+    assert tradeoff(points, "5") == [("db", "both", 1.5, 2.0, True), ("db", "slow", 6.0, 2.0, False),
+                                     ("db", "unsafe", 0.5, 1.1, False)]
+
+
 @pytest.mark.parametrize("command, args, match", [
     ("sensitivity", ["--bound", "nope=0:1"], "--bound nope: not a parameter of the box"),
     ("calibrate", ["--bound", "nope=0:1"], "--bound nope: not a parameter of the box"),

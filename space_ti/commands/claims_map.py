@@ -17,7 +17,7 @@ def register(sub) -> None:
 def main(args) -> int:
     from space_ti.commands.sensitivity import output_folder
     from space_ti.errors import SpaceError
-    from space_ti.sweep.claims_map import point_claims, summarise, write_outputs
+    from space_ti.sweep.claims_map import TRADEOFF, point_claims, summarise, tradeoff, write_outputs
     from space_ti.sweep.report import counted
 
     points, labels = [], {}
@@ -30,10 +30,13 @@ def main(args) -> int:
         points += found
     out = output_folder(args.out)
     summaries = summarise(points)
-    paths = write_outputs(out, summaries, labels)
+    paths = write_outputs(out, summaries, labels, points)
     for s in summaries:
         share = "--" if s.points == 0 else f"{100 * s.holds:.0f} %"
         near = "" if s.nearest is None else f"; nearest {s.nearest[0]:.3g} at {s.nearest[1]}"
         print(f"{s.source} claim {s.claim}: holds at {share} of {s.points} decided points{near}")
-    print(f"table: {paths['claims_map.md']}  figure: {paths['claims_map.png']}")
+    for claim in TRADEOFF:
+        both = [f"{point} ({source})" for source, point, _, _, inside in tradeoff(points, claim) if inside]
+        print(f"claims 4 and {claim} together: at {', '.join(both) if both else 'no point'}")
+    print(f"table: {paths['claims_map.md']}  figures: {paths['claims_map.png']}, {paths['claims_map_tradeoff.png']}")
     return 0

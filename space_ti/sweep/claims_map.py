@@ -9,7 +9,9 @@ claim's checks at a point, is given for the point that came nearest to the claim
 points: how far the box is from a claim that holds nowhere. "Breaks along" compares, for each parameter,
 the share of points where the claim holds among those in the upper half of the parameter's range with the
 share in the lower half: a difference near -1 says the claim holds at low values only, near
-+1 at high values only, near 0 that this parameter does not decide it.
++1 at high values only, near 0 that this parameter does not decide it. A second figure sets each point's
+worst coverage-time check (claim 4) against its worst safety checks (claims 2 and 5): the trade-off that
+decides whether the claims can hold together.
 """
 
 from __future__ import annotations
@@ -25,7 +27,10 @@ from space_ti.sweep.points import point_rows, stored_points
 from space_ti.sweep.report import build
 
 ROLES = ("morris", "trial")
-OUTPUTS = ("claims_map.md", "claims_map.csv", "claims_map_nearest.csv", "claims_map.png", "claims_map.pdf")
+OUTPUTS = ("claims_map.md", "claims_map.csv", "claims_map_nearest.csv", "claims_map.png", "claims_map.pdf",
+           "claims_map_tradeoff.png", "claims_map_tradeoff.pdf")
+# The trade-off figure: claim 4's measure (coverage time) across, each of these claims' measures (safety) up.
+TRADEOFF = ("2", "5")
 
 
 @dataclass(frozen=True)
@@ -176,7 +181,43 @@ def figure(summaries: list[ClaimSummary], labels: dict[str, str]):
     return fig
 
 
-def write_outputs(out_dir: Path, summaries: list[ClaimSummary], labels: dict[str, str]) -> dict[str, Path]:
+def tradeoff(points: list[PointClaims], claim: str) -> list[tuple[str, str, float, float, bool]]:
+    """(source, point, claim 4's worst |Δ| %, `claim`'s worst measure, both inside their ranges) for every
+    point that has both: where the points lie against the box in which both claims hold."""
+    delta, other = MEASURES["4"], MEASURES[claim]
+    return [(p.source, p.point, p.worst["4"], p.worst[claim],
+             delta.outside(p.worst["4"]) == 0 and other.outside(p.worst[claim]) == 0)
+            for p in points if p.worst.get("4") is not None and p.worst.get(claim) is not None]
+
+
+def tradeoff_figure(points: list[PointClaims], labels: dict[str, str]):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    sources = list(dict.fromkeys(p.source for p in points))
+    fig, axes = plt.subplots(1, len(TRADEOFF), figsize=(9.0, 4.0), squeeze=False)
+    for ax, claim in zip(axes[0], TRADEOFF):
+        m = MEASURES[claim]
+        ax.axvspan(0.0, MEASURES["4"].hi, color="0.92", zorder=0)
+        ax.axhspan(m.lo, m.hi, color="#cde5c4", alpha=0.6, zorder=0)
+        for k, source in enumerate(sources):
+            xy = [(x, y, both) for src, _, x, y, both in tradeoff(points, claim) if src == source]
+            ax.scatter([x for x, _, _ in xy], [y for _, y, _ in xy], s=[40 if b else 14 for _, _, b in xy],
+                       marker="os^D"[k % 4], alpha=0.8, label=labels.get(source, source), zorder=2)
+        ax.set_yscale("log")
+        ax.set_xlabel("claim 4: " + MEASURES["4"].what + f" (needs {MEASURES['4'].needed})", fontsize=8)
+        ax.set_ylabel(f"claim {claim}: {m.what}\n(needs {m.needed})", fontsize=8)
+        ax.set_title(f"each point's worst checks:\nclaims 4 and {claim} both hold where the bands cross", fontsize=8)
+        ax.tick_params(labelsize=7)
+    axes[0, 0].legend(fontsize=6, loc="best")
+    fig.tight_layout()
+    return fig
+
+
+def write_outputs(out_dir: Path, summaries: list[ClaimSummary], labels: dict[str, str],
+                  points: list[PointClaims]) -> dict[str, Path]:
     paths = {name: out_dir / name for name in OUTPUTS}
     with atomic_path(paths["claims_map.md"]) as tmp:
         tmp.write_text(markdown(summaries, labels), encoding="utf-8")
@@ -188,4 +229,5 @@ def write_outputs(out_dir: Path, summaries: list[ClaimSummary], labels: dict[str
               + [[s.source, s.claim, MEASURES[s.claim].what, MEASURES[s.claim].needed,
                   *(s.nearest or ("", "")), *(s.worst_range or ("", ""))] for s in summaries])
     save_figure(figure(summaries, labels), paths["claims_map.png"], paths["claims_map.pdf"])
+    save_figure(tradeoff_figure(points, labels), paths["claims_map_tradeoff.png"], paths["claims_map_tradeoff.pdf"])
     return paths
