@@ -4,7 +4,7 @@ and the wavefront it is made of, which methods reuse for their own fields."""
 
 import taichi as ti
 
-from space_ti.kernels.state import D_H, D_W, FAR, FREE, NEIGHBOURS4, UNKNOWN
+from space_ti.kernels.state import D_H, D_W, FAR, FREE, NEIGHBOURS4, RADIX_BITS, UNKNOWN
 
 
 @ti.func
@@ -147,40 +147,44 @@ def raise_wave(st: ti.template(), b: ti.i32) -> ti.i32:
     return tail
 
 
-@ti.func
-def sift_down(st: ti.template(), b: ti.i32, root: ti.i32, size: ti.i32):
-    """Restore the max-heap by D_f of queue[b, :size] below `root`."""
-    r = root
-    going = 1
-    while going == 1:
-        child = 2 * r + 1
-        going = 0
-        if child < size:
-            if child + 1 < size:
-                if st.dist[b, st.queue[b, child + 1]] > st.dist[b, st.queue[b, child]]:
-                    child += 1
-            if st.dist[b, st.queue[b, child]] > st.dist[b, st.queue[b, r]]:
-                top = st.queue[b, r]
-                st.queue[b, r] = st.queue[b, child]
-                st.queue[b, child] = top
-                r = child
-                going = 1
+RADIX = 1 << RADIX_BITS
 
 
 @ti.func
-def sort_by_distance(st: ti.template(), b: ti.i32, size: ti.i32):
-    """Heapsort queue[b, :size] by D_f, nearest first (in place: the queue is the only spare grid)."""
-    i = size // 2 - 1
-    while i >= 0:
-        sift_down(st, b, i, size)
-        i -= 1
-    end = size - 1
-    while end > 0:
-        top = st.queue[b, 0]
-        st.queue[b, 0] = st.queue[b, end]
-        st.queue[b, end] = top
-        sift_down(st, b, 0, end)
-        end -= 1
+def radix_pass(st: ti.template(), b: ti.i32, src: ti.template(), dst: ti.template(), size: ti.i32, shift: ti.i32):
+    """Stable counting sort of src[b, :size] into dst[b, :size] by digit `shift` of the cells' D_f."""
+    for k in range(RADIX):
+        st.radix_count[b, k] = 0
+    for j in range(size):
+        k = (st.dist[b, src[b, j]] >> shift) & (RADIX - 1)
+        st.radix_count[b, k] += 1
+    total = 0
+    for k in range(RADIX):
+        n = st.radix_count[b, k]
+        st.radix_count[b, k] = total
+        total += n
+    for j in range(size):
+        c = src[b, j]
+        k = (st.dist[b, c] >> shift) & (RADIX - 1)
+        dst[b, st.radix_count[b, k]] = c
+        st.radix_count[b, k] += 1
+
+
+@ti.func
+def sort_by_distance(st: ti.template(), b: ti.i32, size: ti.i32, top: ti.i32):
+    """Sort queue[b, :size], whose cells' D_f are at most `top`, nearest first: least significant digit
+    first, through `revealed` (free until the lower wave). Distances are small integers, so a pass or two
+    sort thousands of seeds in a few reads each, where a comparison sort reads each many times."""
+    shift = 0
+    while shift == 0 or (top >> shift) > 0:
+        if (shift // RADIX_BITS) % 2 == 0:
+            radix_pass(st, b, st.queue, st.revealed, size, shift)
+        else:
+            radix_pass(st, b, st.revealed, st.queue, size, shift)
+        shift += RADIX_BITS
+    if (shift // RADIX_BITS) % 2 == 1:
+        for j in range(size):
+            st.queue[b, j] = st.revealed[b, j]
 
 
 @ti.func
@@ -241,7 +245,7 @@ def update_frontier_distance(st: ti.template(), b: ti.i32):
             st.queue[b, pending] = r
             pending += 1
     # The offers become distances and the finite ones, on the rim of the marked and new cells, the seeds.
-    seeds = 0
+    seeds, top = 0, 0
     for j in range(pending):
         c = st.queue[b, j]
         v = -(st.dist[b, c] + FAR)
@@ -249,6 +253,7 @@ def update_frontier_distance(st: ti.template(), b: ti.i32):
         if v < FAR:
             st.queue[b, seeds] = c
             seeds += 1
-    sort_by_distance(st, b, seeds)
+            top = ti.max(top, v)
+    sort_by_distance(st, b, seeds, top)
     lower_wave(st, b, seeds)
     st.revealed_n[b] = 0

@@ -22,6 +22,7 @@ from space_ti.config import hot_names, kernel_constant_names
 # Unknown / free / obstacle, as stored in `known`.
 UNKNOWN, FREE, OBSTACLE = 0, 1, 2
 FAR = 1 << 30  # frontier distance of a cell no frontier can be reached from
+RADIX_BITS = 8  # the digit of the D_f update's radix sort
 # The four neighbours (dx, dy) of a grid cell, in the order every wavefront offers them: west, east, south,
 # north. Gradients are (east - west, north - south) / 2.
 NEIGHBOURS4 = ((-1, 0), (1, 0), (0, -1), (0, 1))
@@ -217,6 +218,7 @@ class SwarmState:
         # the update's lower wave.
         self.revealed = place(ti.i32, (B, cells))
         self.revealed_n = place(ti.i32, (B,))
+        self.radix_count = place(ti.i32, (B, 1 << RADIX_BITS))  # the D_f update's sort
         self.scratch = place(ti.u8, (B, K))
         self.covered = place(ti.i32, (B,))
         self.cover_curve = place(ti.i32, (B, max_ticks + 1))

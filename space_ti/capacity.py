@@ -28,11 +28,12 @@ def memory_limit() -> int:
 
 
 def field_bytes(B: int, N: int, cells: int, disk: int, ticks: int, record_chunk: int) -> int:
-    from space_ti.kernels.state import POW_TABLE
+    from space_ti.kernels.state import POW_TABLE, RADIX_BITS
 
     # vis_run holds at most (disk + rows) / 2 pairs of int32 per robot, with rows <= 2 sqrt(disk) + 1.
     return (B * cells * BYTES_PER_CELL + B * (ticks + 1) * BYTES_PER_TICK
-            + B * N * (disk + 2 * math.isqrt(disk) + 2) * 4 + B * max(1, record_chunk) * N * 12 + B * 2 * POW_TABLE * 4)
+            + B * N * (disk + 2 * math.isqrt(disk) + 2) * 4 + B * max(1, record_chunk) * N * 12
+            + B * (2 * POW_TABLE + (1 << RADIX_BITS)) * 4)
 
 
 def state_key(envs: int, robots: int, map_shape: tuple[int, int], cfg: SimConfig, method: str,
