@@ -32,6 +32,9 @@ MAPS = {
     "houseexpo-0a1b29db": ("houseexpo/0a1b29dba355df2ab02630133187bfab.json", 1.0),
 }
 SETTING = dict(cell_size=0.1, sensing_radius=2.0)
+# The ticks over which N = 16 and N = 256 are compared per robot: the same ones for both, since a tick's cost
+# changes as a run explores (N = 256 costs more a tick at ticks 1,000-8,000 than in its first 1,000).
+WINDOW_TICKS = 8000
 
 
 def _scene(map_name: str, robots: int):
@@ -168,6 +171,17 @@ def _measure(spec: dict) -> dict:
         if spec.get("reference"):
             out["reference_robot_ticks_per_s"] = _reference_rate(sim, seconds)
         return out
+    if kind == "window":
+        import taichi as ti
+
+        sim = Simulation(_scene(spec["map"], spec["robots"]), _config(), seed=1, threads=1, stop_at_target=False)
+        sim.step(17)  # as the throughput measurement: past the start-up cluster's first BFS
+        ti.sync()
+        cpu = time.process_time()
+        sim.step(spec["ticks"])
+        ti.sync()
+        cpu = time.process_time() - cpu
+        return {"cpu_robot_ticks_per_s": spec["robots"] * spec["ticks"] / cpu, "cpu_ms_per_tick": cpu / spec["ticks"] * 1e3}
     if kind == "batch":
         scene, config, B, T = _scene(spec["map"], spec["robots"]), _config(), spec["envs"], spec["ticks"]
         warm = Simulation(scene, config, seeds=list(range(1, B + 1)), threads=spec["threads"], stop_at_target=False)
@@ -235,6 +249,15 @@ def suite(quick: bool, log=print) -> dict:
                 r.update(map=name, robots=n, threads=threads)
                 res["throughput"].append(r)
                 log("  " + _fmt_throughput(r))
+
+    log(f"a robot's share of a tick: N = 16 and 256 over the same {WINDOW_TICKS} ticks ({maps[0]}, 1 thread)")
+    res["window"] = []
+    for n in (16, 256):
+        r = spawn(dict(kind="window", map=maps[0], robots=n, ticks=WINDOW_TICKS, seconds=seconds))
+        r.update(map=maps[0], robots=n, ticks=WINDOW_TICKS)
+        res["window"].append(r)
+        log(f"  N = {n:5d}  " + (r["error"] if "error" in r else
+                                 f"{r['cpu_robot_ticks_per_s']:11,.0f} robot-ticks per CPU-s  {r['cpu_ms_per_tick']:.4f} ms a tick"))
 
     log("batched environments vs the same seeds one after another")
     for n, envs, ticks in ((16, 20, 1000), (256, 4 if quick else 8, 40 if quick else 100)):

@@ -6,7 +6,8 @@ run is read against the targets of this version."""
 
 from __future__ import annotations
 
-from space_ti.bench_targets import first_map, targets, throughput_entry, two_threads_ratio
+from space_ti.bench_targets import (first_map, small_swarm_cost, targets, throughput_entry, two_threads_ratio,
+                                    window_entry)
 
 DATASETS = {"kth": "KTH", "houseexpo": "HouseExpo"}
 
@@ -51,9 +52,12 @@ def _detail_rows(res: dict) -> list[tuple[str, str]]:
     rows = []
     label = _map_label(first_map(res) or "")
     r16, r256, r4096 = (throughput_entry(res, n) for n in (16, 256, 4096))
-    if r16 and r256:
-        share = r256["cpu_robot_ticks_per_s"] / r16["cpu_robot_ticks_per_s"]
-        rows.append((f"a robot's share of a tick, {label} N = 16 against N = 256", f"{share:.2f}x"))
+    share = small_swarm_cost(res)
+    if share:
+        w16, w256 = window_entry(res, 16), window_entry(res, 256)
+        rows.append((f"a robot's share of a tick, {label} N = 16 against N = 256, ticks 18-{17 + w16['ticks']}",
+                     f"{share:.2f}x ({w16['cpu_robot_ticks_per_s']:,.0f} and {w256['cpu_robot_ticks_per_s']:,.0f} "
+                     "robot-ticks per CPU-s)"))
     updates = [r for r in (r16, r256) if r and r.get("field_update_ms") is not None]
     if updates:
         rows.append((f"D_f update, CPU time it adds to its tick, {label} N = "

@@ -36,9 +36,14 @@ def _rate_256(res: dict) -> float | None:
     return r["cpu_robot_ticks_per_s"] if r else None
 
 
-def _small_swarm_cost(res: dict) -> float | None:
-    """Per-robot cost of a tick at N = 16 over that at N = 256."""
-    r16, r256 = throughput_entry(res, 16), throughput_entry(res, 256)
+def window_entry(res: dict, robots: int) -> dict | None:
+    """The measurement at N = robots over the window of ticks both small-swarm figures share."""
+    return next((r for r in res.get("window", []) if r["robots"] == robots and "error" not in r), None)
+
+
+def small_swarm_cost(res: dict) -> float | None:
+    """Per-robot cost of a tick at N = 16 over that at N = 256, over the same ticks."""
+    r16, r256 = window_entry(res, 16), window_entry(res, 256)
     return r256["cpu_robot_ticks_per_s"] / r16["cpu_robot_ticks_per_s"] if r16 and r256 else None
 
 
@@ -83,8 +88,8 @@ class Target:
 TARGETS = (
     Target("KTH N=256, 1 thread >= 250,000 robot-ticks/s (per CPU-second)", _rate_256, lambda v: v >= 250_000,
            "{:,.0f}"),
-    Target("KTH N=16: per-robot cost of a tick <= 1.5x N=256 (1 thread, per CPU-second)", _small_swarm_cost,
-           lambda v: v <= 1.5, "{:.2f}x"),
+    Target("KTH N=16: per-robot cost of a tick <= 1.5x N=256 (1 thread, per CPU-second, the same ticks)",
+           small_swarm_cost, lambda v: v <= 1.5, "{:.2f}x"),
     Target("time per tick N=4096 <= 20x N=256", _ratio_4096, lambda v: v <= 20, "{:.1f}x"),
     Target(">= 30x the NumPy reference at N=256", _over_reference, lambda v: v >= 30, "{:.1f}x"),
     Target("N=16: batch of 20 seeds >= 5x faster than 20 sequential runs (2 threads)", _batch_gain,

@@ -30,6 +30,8 @@ def result():
             {"map": "houseexpo-0a1b29db", "robots": 4096, "threads": 1,
              "error": "4096 robots do not fit in the start area of 0a1b: room for 2340"},
         ],
+        "window": [{"map": "kth-50010539", "robots": n, "ticks": 8000, "cpu_robot_ticks_per_s": rate,
+                    "cpu_ms_per_tick": n / rate * 1e3} for n, rate in ((16, 300_000.0), (256, 420_000.0))],
         "batch": [{"robots": 16, "envs": 20, "ticks": 1000, "threads": 2, "batched_s": 1.0, "sequential_s": 4.0,
                    "batched_step_s": 0.5, "sequential_step_s": 1.0}],
         "figure": {"preset": "fig3", "workers": 2, "cold_s": 50.0, "seconds": 30.0},
@@ -43,7 +45,8 @@ def test_the_table_says_what_the_result_holds():
             in rows["KTH 50010539, N = 16 / 256 / 4096, 1 thread"])
     assert rows["HouseExpo 0a1b29db, N = 16, 1 thread"].endswith("N = 4096 not run (room for 2340) |")
     assert "1.04 / 1.20 / 0.50x" in rows["2 threads against 1, wall time a tick, KTH 50010539 N = 16 / 256 / 4096"]
-    assert "1.60x" in rows["a robot's share of a tick, KTH 50010539 N = 16 against N = 256"]  # 3.125 / 1.953 us
+    assert rows["a robot's share of a tick, KTH 50010539 N = 16 against N = 256, ticks 18-8017"].endswith(
+        "1.40x (300,000 and 420,000 robot-ticks per CPU-s) |"), "over the window both share, not the throughput runs"
     assert "0.300 / 0.400 ms" in rows["D_f update, CPU time it adds to its tick, KTH 50010539 N = 16 / 256"]
     assert "space-ti 102.4x" in rows["NumPy reference, KTH 50010539 N = 256"]
     assert rows["stages at KTH 50010539 N = 256, CPU-ms a tick"].endswith("sense 0.200, collide 0.100 |")
@@ -60,7 +63,10 @@ def test_targets_are_judged_from_the_figures_and_unmeasured_ones_are_not_met():
     assert got["KTH N=1024: tick on 2 threads <= 0.7x the 1-thread tick (wall)"]["met"] is None
     worst_small = got["KTH N<=256: 2 threads no slower than 1 (wall, worst N, within 5 %)"]
     assert (worst_small["value"], worst_small["met"]) == ("1.20x", False)
-    assert got["KTH N=16: per-robot cost of a tick <= 1.5x N=256 (1 thread, per CPU-second)"]["met"] is False
+    small = got["KTH N=16: per-robot cost of a tick <= 1.5x N=256 (1 thread, per CPU-second, the same ticks)"]
+    assert (small["value"], small["met"]) == ("1.40x", True), "the window's ratio, not the throughput runs' 1.60x"
+    del res["window"]
+    assert {t["name"]: t for t in targets(res)}[small["name"]]["met"] is None, "no window, no verdict"
     assert got["N=16: batch of 20 seeds, 1000 ticks, >= 5x faster than 20 sequential runs (2 threads)"]["met"] is False
     assert got["space-ti figure fig3 (2 workers, warm Taichi cache) at most 22.5 s"]["met"] is False
     assert got["full paper sweep projected at most 30 min (2 workers)"]["met"] is None
