@@ -181,7 +181,8 @@ def _measure(spec: dict) -> dict:
         sim.step(spec["ticks"])
         ti.sync()
         cpu = time.process_time() - cpu
-        return {"cpu_robot_ticks_per_s": spec["robots"] * spec["ticks"] / cpu, "cpu_ms_per_tick": cpu / spec["ticks"] * 1e3}
+        return {"cpu_robot_ticks_per_s": spec["robots"] * spec["ticks"] / cpu,
+                "cpu_ms_per_tick": cpu / spec["ticks"] * 1e3}
     if kind == "batch":
         scene, config, B, T = _scene(spec["map"], spec["robots"]), _config(), spec["envs"], spec["ticks"]
         warm = Simulation(scene, config, seeds=list(range(1, B + 1)), threads=spec["threads"], stop_at_target=False)
@@ -256,8 +257,8 @@ def suite(quick: bool, log=print) -> dict:
         r = spawn(dict(kind="window", map=maps[0], robots=n, ticks=WINDOW_TICKS, seconds=seconds))
         r.update(map=maps[0], robots=n, ticks=WINDOW_TICKS)
         res["window"].append(r)
-        log(f"  N = {n:5d}  " + (r["error"] if "error" in r else
-                                 f"{r['cpu_robot_ticks_per_s']:11,.0f} robot-ticks per CPU-s  {r['cpu_ms_per_tick']:.4f} ms a tick"))
+        log(f"  N = {n:5d}  " + (r["error"] if "error" in r else f"{r['cpu_robot_ticks_per_s']:11,.0f} robot-ticks "
+                                 f"per CPU-s  {r['cpu_ms_per_tick']:.4f} ms a tick"))
 
     log("batched environments vs the same seeds one after another")
     for n, envs, ticks in ((16, 20, 1000), (256, 4 if quick else 8, 40 if quick else 100)):

@@ -37,6 +37,6 @@ def main(args) -> int:
         print(f"{s.source} claim {s.claim}: holds at {share} of {s.points} decided points{near}")
     for claim in TRADEOFF:
         both = [f"{point} ({source})" for source, point, _, _, inside in tradeoff(points, claim) if inside]
-        print(f"claims 4 and {claim} together: at {', '.join(both) if both else 'no point'}")
+        print(f"claim 4's |Δ| and claim {claim}'s measure both in range: at {', '.join(both) if both else 'no point'}")
     print(f"table: {paths['claims_map.md']}  figures: {paths['claims_map.png']}, {paths['claims_map_tradeoff.png']}")
     return 0
