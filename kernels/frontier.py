@@ -175,14 +175,17 @@ def sort_by_distance(st: ti.template(), b: ti.i32, size: ti.i32, top: ti.i32):
     """Sort queue[b, :size], whose cells' D_f are at most `top`, nearest first: least significant digit
     first, through `revealed` (free until the lower wave). Distances are small integers, so a pass or two
     sort thousands of seeds in a few reads each, where a comparison sort reads each many times."""
-    shift = 0
-    while shift == 0 or (top >> shift) > 0:
-        if (shift // RADIX_BITS) % 2 == 0:
-            radix_pass(st, b, st.queue, st.revealed, size, shift)
+    passes = 1  # the digits of `top`; a shift by 32 bits or more is undefined, so it is never made
+    while passes * RADIX_BITS < 32:
+        if (top >> (passes * RADIX_BITS)) == 0:
+            break
+        passes += 1
+    for p in range(passes):
+        if p % 2 == 0:
+            radix_pass(st, b, st.queue, st.revealed, size, p * RADIX_BITS)
         else:
-            radix_pass(st, b, st.revealed, st.queue, size, shift)
-        shift += RADIX_BITS
-    if (shift // RADIX_BITS) % 2 == 1:
+            radix_pass(st, b, st.revealed, st.queue, size, p * RADIX_BITS)
+    if passes % 2 == 1:
         for j in range(size):
             st.queue[b, j] = st.revealed[b, j]
 
