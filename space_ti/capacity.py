@@ -36,18 +36,26 @@ def field_bytes(B: int, N: int, cells: int, disk: int, ticks: int, record_chunk:
             + B * (2 * POW_TABLE + (1 << RADIX_BITS)) * 4)
 
 
+def grid_cells(map_shape: tuple[int, int], cfg: SimConfig) -> tuple[int, int]:
+    """Cells of a map's grid and of its density grid."""
+    Hd, Wd = density_shape(map_shape, cfg.cell_size, cfg.density_cell)
+    return map_shape[0] * map_shape[1], Hd * Wd
+
+
 def state_key(envs: int, robots: int, map_shape: tuple[int, int], cfg: SimConfig, method: str,
-              record: bool = False) -> tuple:
+              record: bool = False, min_cells: tuple[int, int] = (0, 0)) -> tuple:
     """What a `SwarmState` and its compiled kernels are made for: (B, robot capacity, grid capacity,
     density capacity, disk size, max ticks, record chunk, method). Simulations with equal keys can share
     one state, which saves the seconds a compile of the fused tick costs; a sweep keeps tasks of one key
-    on one worker."""
+    on one worker. `min_cells` (grid, density grid) makes room for a larger map than this one, so that
+    every map of a sweep gets one key."""
     from space_ti.kernels import state as S
 
-    Hd, Wd = density_shape(map_shape, cfg.cell_size, cfg.density_cell)
+    cells, density_cells = grid_cells(map_shape, cfg)
     disk = S.sensing_disk(cfg.sensing_radius / cfg.cell_size)
-    return (envs, S.robot_capacity(robots), S.cell_capacity(map_shape[0] * map_shape[1]),
-            S.cell_capacity(Hd * Wd), disk.shape[0], cfg.max_ticks, RECORD_CHUNK if record else 0, method)
+    return (envs, S.robot_capacity(robots), S.cell_capacity(max(cells, min_cells[0])),
+            S.cell_capacity(max(density_cells, min_cells[1])), disk.shape[0], cfg.max_ticks,
+            RECORD_CHUNK if record else 0, method)
 
 
 class StatePool:

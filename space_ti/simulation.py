@@ -21,11 +21,13 @@ class Simulation:
     """B environments (one per seed) of one scene, stepping in lockstep; each stops at its own T_cov.
 
     ``Simulation(scene, config, seed)`` is one run; ``seeds=[...]`` batches several seeds of the same scene.
+    ``min_cells=(grid, density grid)`` sizes the state for a larger map, as a sweep does so that its maps
+    share a state and its compiled kernels; the run is the same.
     """
 
     def __init__(self, scene: Scene, config: SimConfig | None = None, seed: int = 1, *,
                  seeds: list[int] | None = None, record: bool = False, threads: int | None = None,
-                 stop_at_target: bool = True):
+                 stop_at_target: bool = True, min_cells: tuple[int, int] = (0, 0)):
         self.config = configured(scene.method, config or SimConfig())  # a contradiction fails before ti.init
         runtime.init(threads)
         import taichi as ti  # noqa: F401  (after init)
@@ -47,7 +49,7 @@ class Simulation:
         self.max_ticks = cfg.max_ticks
         self.record_chunk = capacity.RECORD_CHUNK if record else 0
         self.method_cls = method_class(scene.method)
-        key = capacity.state_key(B, N, (H, W), cfg, self.method_cls.name, record)
+        key = capacity.state_key(B, N, (H, W), cfg, self.method_cls.name, record, min_cells)
         robot_cap, cells, density_cells = key[1:4]
         own = self.method_cls.field_bytes(B, robot_cap, cells)
         need = capacity.field_bytes(B, robot_cap, cells, disk.shape[0], self.max_ticks, self.record_chunk) + own

@@ -85,6 +85,35 @@ def test_scenes_of_one_capacity_class_share_a_state_and_nothing_leaks_between_th
         assert a.shape == b.shape and a.tobytes() == b.tobytes()
 
 
+@pytest.mark.parametrize("method", ["space", "alloc"])
+def test_a_state_made_room_for_a_larger_map_runs_the_scene_as_its_own_does(method):
+    """A sweep sizes every state for its largest map (`min_cells`). Allocation keeps fields of its own per
+    grid cell, so it is tested beside SPACE."""
+    from space_ti.capacity import grid_cells, state_key
+    from space_ti.maps import procedural_map
+
+    config = SimConfig(max_time=30.0)
+    p = procedural_map(3, width=10.0, height=9.0, rooms=4)
+    cells, density_cells = grid_cells(p.occ.shape, config)
+    room = (4 * cells, 4 * density_cells)
+    assert state_key(2, 6, p.occ.shape, config, method) != state_key(2, 6, p.occ.shape, config, method,
+                                                                      min_cells=room)
+
+    def run(**kw):
+        sim = Simulation(Scene(p, method, 6), config, seeds=[1, 2], record=True, **kw)
+        sim.run()
+        out = (sim.state.cells, json.dumps(sim.all_metrics()), sim.trajectory(1), sim.explore_field(1),
+               sim.known_map(1), sim.frontier_distance(0), sim.contact_heat(1))
+        sim.close()
+        return out
+
+    own, roomy = run(), run(min_cells=room)
+    assert roomy[0] >= 4 * own[0] > 0
+    assert roomy[1] == own[1]
+    for a, b in zip(roomy[2:], own[2:]):
+        assert a.shape == b.shape and a.tobytes() == b.tobytes()
+
+
 def test_live_parameter_change_takes_effect(plan):
     cfg = SimConfig(max_time=20.0)
     base = Simulation(Scene(plan, "space", ROBOTS), cfg, seed=2)

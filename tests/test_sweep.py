@@ -134,6 +134,24 @@ def test_expanded_tasks_carry_their_grid_and_state_key(tmp_path):
     assert len({t.state_key for t in tasks}) == 2, "one key per method"
 
 
+def test_the_maps_of_a_preset_share_one_state_key_per_method(tmp_path):
+    """Each grid capacity is a compile of every kernel, so a preset's tasks are sized for its largest map."""
+    from space_ti.capacity import grid_cells, state_key
+    from space_ti.config import SimConfig
+
+    for name, (w, h) in {"small": (6, 5), "large": (14, 12)}.items():
+        (tmp_path / f"{name}.json").write_text(json.dumps({"verts": [[0, 0], [w, 0], [w, h], [0, h]]}))
+    path = tmp_path / "two.toml"
+    path.write_text(TINY.format(methods='["space", "frontier"]', robots=[16, 64], seeds=1, batch=1)
+                    .replace('["procedural:1"]', '["small.json", "large.json"]'))
+    tasks = expand(load_preset(str(path)), tmp_path)
+    cfg = SimConfig.from_dict(tasks[0].config, "task")
+    assert len({state_key(1, t.robots, t.grid_shape, cfg, t.method) for t in tasks}) == 4, \
+        "the two maps fall in one capacity class: nothing was tested"
+    assert len({t.state_key for t in tasks}) == 2, "one key per method"
+    large = max(t.grid_shape[0] * t.grid_shape[1] for t in tasks)
+    assert {t.min_cells for t in tasks} == {max(grid_cells(t.grid_shape, cfg) for t in tasks)}
+    assert {t.min_cells[0] for t in tasks} == {large}
 
 def test_unknown_keys_are_errors_naming_the_key(tmp_path):
     base = tiny(tmp_path, "ok").read_text()

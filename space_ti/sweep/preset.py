@@ -28,6 +28,7 @@ import os
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from space_ti.capacity import grid_cells
 from space_ti.config import SimConfig, parse_list, read_toml
 from space_ti.errors import SpaceError
 from space_ti.paths import MAPS_ENV
@@ -84,6 +85,7 @@ class Task:
     config: dict
     grid_shape: tuple[int, int]
     runs: list[Run] = field(default_factory=list)
+    min_cells: tuple[int, int] = (0, 0)  # the state's room, (grid, density grid) cells: see `expand`
 
     @property
     def seeds(self) -> list[int]:
@@ -96,14 +98,14 @@ class Task:
         from space_ti.methods import method_class
 
         return state_key(len(self.runs), self.robots, self.grid_shape, SimConfig.from_dict(self.config, "task"),
-                         method_class(self.method).name)
+                         method_class(self.method).name, min_cells=self.min_cells)
 
     def to_dict(self) -> dict:
         return {"dataset": self.dataset, "map_spec": self.map_spec, "map_path": self.map_path,
                 "map_scale": self.map_scale, "map_name": self.map_name, "map_hash": self.map_hash,
                 "scene_hash": self.scene_hash,
                 "method": self.method, "robots": self.robots, "config": self.config,
-                "runs": [(r.key, r.seed) for r in self.runs]}
+                "min_cells": list(self.min_cells), "runs": [(r.key, r.seed) for r in self.runs]}
 
 
 def preset_names() -> list[str]:
@@ -306,4 +308,9 @@ def expand(preset: Preset, maps_dir: Path, where: dict[str, set[str]] | None = N
                                       runs[i:i + batch]))
     if not tasks:
         raise SpaceError(f"{preset.source}: --where selects no runs")
+    # One room for every map: the states of a (batch, N, method) differ only in their grid capacity, each
+    # of which is a compile of every kernel, while a state larger than its map costs memory, not ticks.
+    room = tuple(max(sizes) for sizes in zip(*(grid_cells(t.grid_shape, cfg) for t in tasks)))
+    for task in tasks:
+        task.min_cells = room
     return tasks

@@ -74,7 +74,8 @@ def run_task(task: dict) -> dict:
         if plan.content_hash != task["map_hash"]:
             raise RuntimeError(f"map {task['map_spec']} changed since the sweep started")
         seeds = [seed for _, seed in task["runs"]]
-        sim = Simulation(Scene(plan, task["method"], task["robots"]), config, seeds=seeds, threads=1)
+        sim = Simulation(Scene(plan, task["method"], task["robots"]), config, seeds=seeds, threads=1,
+                         min_cells=tuple(task["min_cells"]))
         new_state = sim.new_state
         if scene_hash(plan, sim.layout, sim.start_xy) != task["scene_hash"]:
             sim.close()
