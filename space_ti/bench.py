@@ -20,7 +20,7 @@ import tempfile
 import time
 
 from space_ti.bench_calib import calibration_trial, format_trial
-from space_ti.bench_figure import figure_time, format_figure
+from space_ti.bench_figure import figure_time, format_figure, format_reproduce, reproduce_time
 from space_ti.bench_sweep import format_sweep, sweep_projection
 from space_ti.bench_targets import targets
 from space_ti.paths import maps_dir
@@ -286,6 +286,9 @@ def suite(quick: bool, log=print) -> dict:
     log("figure: `space-ti figure fig3` with 2 workers, process start to the file written")
     res["figure"] = figure_time(MAPS_DIR)
     log("  " + format_figure(res["figure"]))
+    log("quick reproduction: `space-ti reproduce --quick` with 2 workers, process start to the report written")
+    res["reproduce_quick"] = reproduce_time(MAPS_DIR)
+    log("  " + format_reproduce(res["reproduce_quick"]))
     from space_ti import bench_live
 
     log("live window: frames per second of LiveApp with a fixed script under Xvfb (KTH)")

@@ -1,7 +1,8 @@
-"""The bench's figure timing: `space-ti figure fig3` (the paper's Fig. 3, five rows of N = 256 on the KTH
-floor) run as a user runs it, in its own process with 2 workers, from process start to the file written;
-first on an empty Taichi cache, then on the cache that run left, since compiling the five methods' kernels
-is much of a first run."""
+"""The bench's timings of two user commands, each run as a user runs it, in its own process with 2 workers,
+from process start to the last file written: `space-ti figure fig3` (the paper's Fig. 3, five rows of
+N = 256 on the KTH floor) and `space-ti reproduce --quick` (both paper presets, 144 runs, and the report).
+Each runs first on an empty Taichi cache, then on the cache that run left, since compiling the methods'
+kernels is much of a first run."""
 
 from __future__ import annotations
 
@@ -11,21 +12,20 @@ import sys
 import tempfile
 import time
 from pathlib import Path
+from typing import Callable
 
 WORKERS = 2
 
 
-def figure_time(maps_dir: Path, preset: str = "fig3") -> dict:
-    """Wall seconds of `space-ti figure <preset>` with an empty and then a warm cache (`cold_s`, `seconds`);
-    `error` (the last line of its stderr) if it failed."""
-    res = {"preset": preset, "workers": WORKERS}
-    with tempfile.TemporaryDirectory(prefix="space-ti-bench-figure-") as tmp:
+def _cold_then_warm(argv: Callable[[Path, str], list[str]], res: dict) -> dict:
+    """`res` with the wall seconds of `space-ti <argv(tmp, key)>` on an empty cache (`cold_s`) and then on the
+    cache it left (`seconds`), or `error` (the last line of its stderr) if a run failed."""
+    with tempfile.TemporaryDirectory(prefix="space-ti-bench-command-") as tmp:
         env = {**os.environ, "TI_OFFLINE_CACHE_FILE_PATH": str(Path(tmp) / "cache")}
-        cmd = [sys.executable, "-m", "space_ti.cli", "figure", preset, "--maps-dir", str(maps_dir),
-               "--workers", str(WORKERS), "-o", str(Path(tmp) / f"{preset}.png")]
         for key in ("cold_s", "seconds"):
             start = time.perf_counter()
-            proc = subprocess.run(cmd, capture_output=True, text=True, env=env)
+            proc = subprocess.run([sys.executable, "-m", "space_ti.cli", *argv(Path(tmp), key)], capture_output=True,
+                                  text=True, env=env)
             if proc.returncode != 0:
                 res["error"] = (proc.stderr.strip().splitlines() or ["no output"])[-1]
                 return res
@@ -33,8 +33,30 @@ def figure_time(maps_dir: Path, preset: str = "fig3") -> dict:
     return res
 
 
+def figure_time(maps_dir: Path, preset: str = "fig3") -> dict:
+    """`space-ti figure <preset>`: {"preset", "workers", "cold_s", "seconds"} or "error"."""
+    return _cold_then_warm(lambda tmp, key: ["figure", preset, "--maps-dir", str(maps_dir), "--workers", str(WORKERS),
+                                             "-o", str(tmp / f"{preset}.png")],
+                           {"preset": preset, "workers": WORKERS})
+
+
+def reproduce_time(maps_dir: Path) -> dict:
+    """`space-ti reproduce --quick`, each run into a folder of its own (one folder would make the second
+    run resume a finished study): {"workers", "cold_s", "seconds"} or "error"."""
+    return _cold_then_warm(lambda tmp, key: ["reproduce", "--quick", "--maps-dir", str(maps_dir), "--workers",
+                                             str(WORKERS), "--out", str(tmp / f"reproduce-{key}")],
+                           {"workers": WORKERS})
+
+
 def format_figure(r: dict) -> str:
-    head = f"space-ti figure {r['preset']} --workers {r['workers']}"
+    return _format(f"space-ti figure {r['preset']} --workers {r['workers']}", r)
+
+
+def format_reproduce(r: dict) -> str:
+    return _format(f"space-ti reproduce --quick --workers {r['workers']}", r)
+
+
+def _format(head: str, r: dict) -> str:
     if "error" in r:
         return f"{head}  {r['error']}"
     return f"{head}  {r['cold_s']:.1f} s with an empty Taichi cache, {r['seconds']:.1f} s with a warm one"

@@ -101,11 +101,12 @@ def _run_rows(res: dict) -> list[tuple[str, str]]:
         rows.append((f"one calibration trial ({c['runs']} runs, {c['workers']} workers)",
                      f"{c['seconds']:.0f} s; {c['projected_trials']} trials of it projected at "
                      f"{c['projected_study_s'] / 3600:.1f} h"))
-    f = res.get("figure")
-    if f and "seconds" in f:
-        cold = f"{f['cold_s']:.1f} s with an empty Taichi cache, " if "cold_s" in f else ""
-        rows.append((f"space-ti figure {f['preset']}, {f['workers']} workers",
-                     f"{cold}{f['seconds']:.1f} s with a warm one"))
+    for key, what in (("figure", "space-ti figure {preset}, {workers} workers"),
+                      ("reproduce_quick", "space-ti reproduce --quick, {workers} workers")):
+        f = res.get(key)
+        if f and "seconds" in f:
+            cold = f"{f['cold_s']:.1f} s with an empty Taichi cache, " if "cold_s" in f else ""
+            rows.append((what.format(**f), f"{cold}{f['seconds']:.1f} s with a warm one"))
     live = [r for r in res.get("live", []) if "error" not in r]
     if live:
         rows.append((f"live window under Xvfb, {_map_label(live[0]['map']).split()[0]}",

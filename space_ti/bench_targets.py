@@ -73,8 +73,8 @@ def _warm_startup(res: dict) -> float | None:
     return res.get("startup", {}).get("warm", {}).get("startup_s") or None
 
 
-def _figure_seconds(res: dict) -> float | None:
-    return res.get("figure", {}).get("seconds")
+def _warm_seconds(key: str) -> Callable[[dict], float | None]:
+    return lambda res: res.get(key, {}).get("seconds")
 
 
 @dataclass(frozen=True)
@@ -97,7 +97,7 @@ TARGETS = (
     Target("full paper sweep projected under 90 min (2 workers)", _sweep_minutes, lambda v: v < 90, "{:.0f} min"),
     Target("first tick within 3 s of process start, warm cache", _warm_startup, lambda v: v <= 3, "{:.2f} s"),
     # The second performance issue's: against the figures measured when it was filed (full sweep 61 min,
-    # `space-ti figure fig3` 45 s), and one swarm on both cores.
+    # `space-ti figure fig3` 45 s, `space-ti reproduce --quick` 3 min 35 s), and one swarm on both cores.
     Target("N=16: batch of 20 seeds, 1000 ticks, >= 5x faster than 20 sequential runs (2 threads)",
            lambda res: _batch_gain(res, 1000), lambda v: v >= 5, "{:.1f}x"),
     Target("KTH N=4096: tick on 2 threads <= 0.6x the 1-thread tick (wall)",
@@ -108,8 +108,10 @@ TARGETS = (
            lambda v: v <= 1.05, "{:.2f}x"),
     Target("full paper sweep projected at most 30 min (2 workers)", _sweep_minutes, lambda v: v <= 30,
            "{:.0f} min"),
-    Target("space-ti figure fig3 (2 workers, warm Taichi cache) at most 22.5 s", _figure_seconds,
+    Target("space-ti figure fig3 (2 workers, warm Taichi cache) at most 22.5 s", _warm_seconds("figure"),
            lambda v: v <= 22.5, "{:.1f} s"),
+    Target("space-ti reproduce --quick (2 workers, warm Taichi cache) at most 107.5 s",
+           _warm_seconds("reproduce_quick"), lambda v: v <= 107.5, "{:.1f} s"),
 )
 
 

@@ -35,6 +35,7 @@ def result():
         "batch": [{"robots": 16, "envs": 20, "ticks": 1000, "threads": 2, "batched_s": 1.0, "sequential_s": 4.0,
                    "batched_step_s": 0.5, "sequential_step_s": 1.0}],
         "figure": {"preset": "fig3", "workers": 2, "cold_s": 50.0, "seconds": 30.0},
+        "reproduce_quick": {"workers": 2, "cold_s": 140.0, "seconds": 100.0},
     }
 
 
@@ -52,6 +53,8 @@ def test_the_table_says_what_the_result_holds():
     assert rows["stages at KTH 50010539 N = 256, CPU-ms a tick"].endswith("sense 0.200, collide 0.100 |")
     assert "4.0x (stepping alone 2.0x)" in rows["batch of 20 seeds at N = 16, 1000 ticks, 2 threads"]
     assert "50.0 s with an empty Taichi cache, 30.0 s with a warm one" in rows["space-ti figure fig3, 2 workers"]
+    assert "140.0 s with an empty Taichi cache, 100.0 s with a warm one" in rows[
+        "space-ti reproduce --quick, 2 workers"]
     assert not any(r.startswith("live window") or r.startswith("paper sweep") for r in rows)  # not in the result
 
 
@@ -69,6 +72,8 @@ def test_targets_are_judged_from_the_figures_and_unmeasured_ones_are_not_met():
     assert {t["name"]: t for t in targets(res)}[small["name"]]["met"] is None, "no window, no verdict"
     assert got["N=16: batch of 20 seeds, 1000 ticks, >= 5x faster than 20 sequential runs (2 threads)"]["met"] is False
     assert got["space-ti figure fig3 (2 workers, warm Taichi cache) at most 22.5 s"]["met"] is False
+    quick = got["space-ti reproduce --quick (2 workers, warm Taichi cache) at most 107.5 s"]
+    assert (quick["value"], quick["met"]) == ("100.0 s", True), "judged on the warm run, not the empty cache's"
     assert got["full paper sweep projected at most 30 min (2 workers)"]["met"] is None
     table = markdown(res)
     assert "| full paper sweep projected at most 30 min (2 workers) | n/a | not measured |" in table
@@ -88,3 +93,10 @@ def test_the_figure_timing_reports_a_figure_that_could_not_be_made(tmp_path):
 
     r = figure_time(tmp_path)  # a maps folder without the preset's floor
     assert "seconds" not in r and "50010539.world" in r["error"] and "not found" in r["error"]
+
+
+def test_the_quick_reproduction_timing_reports_a_reproduction_that_could_not_run(tmp_path):
+    from space_ti.bench_figure import reproduce_time
+
+    r = reproduce_time(tmp_path)  # a maps folder without the presets' maps
+    assert "seconds" not in r and "cold_s" not in r and "not found" in r["error"]
