@@ -38,12 +38,14 @@ def sweep_projection(quick: bool, maps_dir: Path) -> dict:
     state built (fields and kernel compiles), the full presets building as many states per distinct state
     key as the sample did; all shared by the workers. Not counted: a worker idle at the end while the
     other finishes."""
-    from space_ti.sweep.preset import expand, load_preset
+    from space_ti.sweep.preset import expand, load_preset, share_room
     from space_ti.sweep.runner import run_sweep
 
+    # Sized as `space-ti reproduce` sizes the two presets' tasks, before the sample copies some of them.
+    by_preset = [expand(load_preset(name), maps_dir) for name in PAPER_PRESETS]
+    share_room([t for tasks in by_preset for t in tasks])
     full, sample = [], []
-    for name in PAPER_PRESETS:
-        tasks = expand(load_preset(name), maps_dir)
+    for tasks in by_preset:
         full += tasks
         sample += projection_sample(tasks, 2 if quick else None)
     with tempfile.TemporaryDirectory(prefix="space-ti-bench-") as tmp:

@@ -153,6 +153,24 @@ def test_the_maps_of_a_preset_share_one_state_key_per_method(tmp_path):
     assert {t.min_cells for t in tasks} == {max(grid_cells(t.grid_shape, cfg) for t in tasks)}
     assert {t.min_cells[0] for t in tasks} == {large}
 
+
+def test_the_presets_of_one_study_share_one_room(tmp_path):
+    """`space-ti reproduce` (and a sensitivity or calibration sample) sizes both presets' tasks together."""
+    from space_ti.sweep.preset import share_room
+
+    presets = []
+    for name, (w, h) in {"small": (6, 5), "large": (14, 12)}.items():
+        (tmp_path / f"{name}.json").write_text(json.dumps({"verts": [[0, 0], [w, 0], [w, h], [0, h]]}))
+        path = tmp_path / f"{name}.toml"
+        path.write_text(TINY.format(methods='["space"]', robots=[16], seeds=1, batch=1)
+                        .replace('["procedural:1"]', f'["{name}.json"]'))
+        presets.append(expand(load_preset(str(path)), tmp_path))
+    assert presets[0][0].state_key != presets[1][0].state_key, "one capacity class: nothing was tested"
+    small_room, large_room = presets[0][0].min_cells, presets[1][0].min_cells
+    shared = share_room(presets[0] + presets[1])
+    assert len({t.state_key for t in shared}) == 1
+    assert {t.min_cells for t in shared} == {large_room} != {small_room}
+
 def test_unknown_keys_are_errors_naming_the_key(tmp_path):
     base = tiny(tmp_path, "ok").read_text()
     for extra, key in (("colour = 1\n", "colour"), ("[quick]\nmapz = []\n", "mapz")):

@@ -18,15 +18,22 @@ def register(sub) -> None:
 
 def main(args) -> int:
     from space_ti.commands.report import paper_table_of, report
-    from space_ti.commands.sweep import sweep_preset
+    from space_ti.commands.sweep import planned_preset, sweep_tasks
+    from space_ti.io import check_writable
+    from space_ti.sweep.preset import share_room
 
     paper = paper_table_of(None, args.maps_dir)  # a broken Table I fails before anything is made
+    planned = [planned_preset(name, args) for name in PAPER_PRESETS]  # so does a missing map
+    # One room for both presets: where their batches are of one size (--quick), the floors' states are
+    # then the homes' and load from Taichi's cache what the homes compiled.
+    share_room([t for _, tasks in planned for t in tasks])
     out = Path(args.out or ("reproduce-quick" if args.quick else "reproduce"))
     out.mkdir(parents=True, exist_ok=True)
     db = out / "results.sqlite"
+    check_writable(str(db))
     failed = 0
-    for name in PAPER_PRESETS:
-        failed += sweep_preset(name, args, str(db)).failed
+    for preset, tasks in planned:
+        failed += sweep_tasks(preset, tasks, args, str(db)).failed
     paths = report(str(db), str(out), paper=paper)
     print(f"Table I: {paths['table1.md']}  Fig. 1: {paths['fig1.png']}  (database {db}; rerun to resume)")
     return 1 if failed else 0

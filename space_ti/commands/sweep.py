@@ -78,17 +78,27 @@ def selected_preset(preset_name: str, args, *, all_maps: bool = False):
     return preset
 
 
-def sweep_preset(preset_name: str, args, db: str, *, all_maps: bool = False, batch_seeds: int | None = None):
-    from space_ti.io import check_writable
+def planned_preset(preset_name: str, args, *, all_maps: bool = False, batch_seeds: int | None = None):
+    """(the preset as the command line changes it, its tasks)."""
     from space_ti.paths import maps_dir
     from space_ti.sweep.preset import expand, parse_where
+
+    preset = selected_preset(preset_name, args, all_maps=all_maps)
+    return preset, expand(preset, maps_dir(args.maps_dir), parse_where(args.where), batch_seeds)
+
+
+def sweep_preset(preset_name: str, args, db: str, *, all_maps: bool = False, batch_seeds: int | None = None):
+    from space_ti.io import check_writable
+
+    check_writable(db)
+    return sweep_tasks(*planned_preset(preset_name, args, all_maps=all_maps, batch_seeds=batch_seeds), args, db)
+
+
+def sweep_tasks(preset, tasks: list, args, db: str):
+    """Run a preset's planned tasks into `db`, printing what it runs and then its summary."""
     from space_ti.sweep.report import counted
     from space_ti.sweep.runner import default_workers, run_sweep
 
-    check_writable(db)
-    where = parse_where(args.where)
-    preset = selected_preset(preset_name, args, all_maps=all_maps)
-    tasks = expand(preset, maps_dir(args.maps_dir), where, batch_seeds)
     runs = sum(len(t.runs) for t in tasks)
     workers = args.workers or default_workers()
     maps = len({t.map_spec for t in tasks})

@@ -21,7 +21,7 @@ from pathlib import Path
 
 from space_ti.errors import SpaceError
 from space_ti.sweep.db import Store
-from space_ti.sweep.preset import Preset, Task, expand, load_preset, map_specs
+from space_ti.sweep.preset import Preset, Task, expand, load_preset, map_specs, share_room
 from space_ti.sweep.report import counted
 
 FIVE = ("frontier", "mmpf", "alloc", "lane", "space")   # the methods of Table I
@@ -100,7 +100,7 @@ class Planner:
         for preset in self.presets:
             tasks += expand(replace(preset, config=preset.config.replace(**params)), self.maps_dir,
                             cache=self.cache)
-        return tasks
+        return share_room(tasks)
 
 
 def record_points(db: str | Path, points: list[tuple[str, str, dict, list[Task]]]) -> None:

@@ -308,9 +308,21 @@ def expand(preset: Preset, maps_dir: Path, where: dict[str, set[str]] | None = N
                                       runs[i:i + batch]))
     if not tasks:
         raise SpaceError(f"{preset.source}: --where selects no runs")
-    # One room for every map: the states of a (batch, N, method) differ only in their grid capacity, each
-    # of which is a compile of every kernel, while a state larger than its map costs memory, not ticks.
-    room = tuple(max(sizes) for sizes in zip(*(grid_cells(t.grid_shape, cfg) for t in tasks)))
-    for task in tasks:
-        task.min_cells = room
+    return share_room(tasks)
+
+
+def share_room(tasks: list[Task]) -> list[Task]:
+    """Size every task's state for the largest map among them (`Task.min_cells`), and return them. Each grid
+    capacity is a compile of every kernel, so tasks of one (batch, N, method) then share one state and its
+    kernels whatever their maps, while a state larger than its map costs memory, not ticks. A study of
+    several presets (reproduce, sensitivity, calibration) shares one room over all of them."""
+    sizes = {}
+    for t in tasks:
+        cfg = SimConfig.from_dict(t.config, "task")
+        key = (t.grid_shape, cfg.cell_size, cfg.density_cell)
+        if key not in sizes:
+            sizes[key] = grid_cells(t.grid_shape, cfg)
+    room = tuple(max(cells) for cells in zip(*sizes.values()))
+    for t in tasks:
+        t.min_cells = room
     return tasks
