@@ -6,6 +6,7 @@ its own, on inputs chosen here rather than reached by a simulation.
 
 import math
 from collections import deque
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -460,3 +461,18 @@ def test_drive_follows_the_closed_form_arc(grid, v, w):
     heading = np.angle(np.exp(1j * (th0 + w * T)))
     np.testing.assert_allclose(np.exp(1j * st.theta.to_numpy()[0]), np.exp(1j * heading), atol=1e-4)
     assert np.all(np.abs(st.theta.to_numpy()[0]) <= math.pi + 1e-6)
+
+
+def test_a_kernel_that_does_not_compile_names_its_file_line_and_source():
+    """`space_ti.runtime` renders Taichi's source positions plainly (it is faster); an error still points
+    at the code."""
+
+    @ti.kernel
+    def broken() -> ti.i32:
+        return no_such_name  # noqa: F821
+
+    with pytest.raises(Exception) as err:
+        broken()
+    text = str(err.value)
+    assert f'{Path(__file__).name}", line' in text and "in broken" in text
+    assert "return no_such_name" in text and "no_such_name" in text.splitlines()[-1]
