@@ -232,6 +232,13 @@ class Simulation:
         """(H, W) counted contact pair-ticks per cell of the pair's midpoint (the anatomy's heat map)."""
         return self._grid(self.state.heat, env).astype(np.int64)
 
+    def contact_heats(self) -> list[np.ndarray]:
+        """`contact_heat` of every environment from one copy of the field, which spans the whole batch and
+        the state's capacity (a sweep's state may be sized for a larger map than this one)."""
+        shape = self.scene.plan.occ.shape
+        return [h.reshape(shape).astype(np.int64)
+                for h in self.state.heat.to_numpy()[:, : shape[0] * shape[1]]]
+
     def place_classes(self) -> np.ndarray:
         """(H, W) place class of every cell (space_ti.anatomy.PLACES), computed once per scene."""
         from space_ti.anatomy import place_classes
@@ -258,6 +265,12 @@ class Simulation:
     def metrics(self, env: int = 0) -> dict:
         """Metrics of one environment, all in ticks and SI units, derived from the per-tick curves; `anatomy`
         splits the counted contacts by place, encounter and phase of the run (space_ti/anatomy.py)."""
+        return self._metrics(env, self.contact_heat(env))
+
+    def all_metrics(self) -> list[dict]:
+        return [self._metrics(b, heat) for b, heat in enumerate(self.contact_heats())]
+
+    def _metrics(self, env: int, heat: np.ndarray) -> dict:
         from space_ti.anatomy import encounter_split, when_split, where_split
 
         st, cfg = self.state, self.config
@@ -289,10 +302,7 @@ class Simulation:
             "path_length": path,
             "path_per_area": path / area if area > 0 else float("nan"),
             "coverage_curve": [round(float(x), 6) for x in frac[: end + 1]],
-            "anatomy": {"where": where_split(self.contact_heat(env), self.place_classes()),
+            "anatomy": {"where": where_split(heat, self.place_classes()),
                         "encounter": encounter_split(st.encounters.to_numpy()[env]),
                         "when": when_split(counted_curve)},
         }
-
-    def all_metrics(self) -> list[dict]:
-        return [self.metrics(b) for b in range(self.envs)]

@@ -104,6 +104,8 @@ def test_a_state_made_room_for_a_larger_map_runs_the_scene_as_its_own_does(metho
         sim.run()
         out = (sim.state.cells, json.dumps(sim.all_metrics()), sim.trajectory(1), sim.explore_field(1),
                sim.known_map(1), sim.frontier_distance(0), sim.contact_heat(1))
+        assert json.dumps(sim.metrics(1)) == json.dumps(sim.all_metrics()[1])
+        assert [h.tobytes() for h in sim.contact_heats()] == [sim.contact_heat(b).tobytes() for b in range(2)]
         sim.close()
         return out
 

@@ -171,6 +171,7 @@ def test_the_presets_of_one_study_share_one_room(tmp_path):
     assert len({t.state_key for t in shared}) == 1
     assert {t.min_cells for t in shared} == {large_room} != {small_room}
 
+
 def test_unknown_keys_are_errors_naming_the_key(tmp_path):
     base = tiny(tmp_path, "ok").read_text()
     for extra, key in (("colour = 1\n", "colour"), ("[quick]\nmapz = []\n", "mapz")):

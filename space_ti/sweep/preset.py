@@ -85,7 +85,7 @@ class Task:
     config: dict
     grid_shape: tuple[int, int]
     runs: list[Run] = field(default_factory=list)
-    min_cells: tuple[int, int] = (0, 0)  # the state's room, (grid, density grid) cells: see `expand`
+    min_cells: tuple[int, int] = (0, 0)  # the state's room, (grid, density grid) cells: see `share_room`
 
     @property
     def seeds(self) -> list[int]:

@@ -85,7 +85,7 @@ def run_task(task: dict) -> dict:
         try:
             sim.run()
             metrics = sim.all_metrics()
-            heat = [encode_grid(sim.contact_heat(b)) for b in range(sim.envs)]
+            heat = [encode_grid(h) for h in sim.contact_heats()]
             scene = {"scene_hash": task["scene_hash"], "map": task["map_name"], "cell": plan.cell,
                      "occ": encode_grid(plan.occ), "places": encode_grid(sim.place_classes())}
         finally:
