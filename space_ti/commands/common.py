@@ -18,6 +18,14 @@ def positive_int(text: str) -> int:
     return value
 
 
+def positive_ints(text: str) -> tuple[int, ...]:
+    """A comma-separated list of positive whole numbers, e.g. swarm sizes."""
+    values = tuple(positive_int(part.strip()) for part in text.split(","))
+    if len(set(values)) != len(values):
+        raise argparse.ArgumentTypeError(f"{text!r} names a number twice")
+    return values
+
+
 def add_map_args(p: argparse.ArgumentParser) -> None:
     g = p.add_mutually_exclusive_group()
     g.add_argument("--map", metavar="PATH", help="floorplan file: HouseExpo .json, Gazebo .world, ROS .yaml, KTH .xml")

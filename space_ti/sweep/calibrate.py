@@ -1,5 +1,7 @@
-"""Calibration of the plausible box to the paper's Table I with Optuna: one parameter set shared by every
-method, fitted on the training half of the presets' maps and scored on the test half.
+"""Calibration of the plausible box with Optuna: one parameter set shared by every method, fitted on the
+training half of the presets' maps and scored on the test half. The target is the paper's Table I (`table1`:
+the mean squared log-ratio of its cells) or its seven claims (`claims`: the mean squared miss of each claim's
+deciding number, `space_ti.sweep.claims.claims_miss`), a search for a point where the claims hold together.
 
 The study lives in SQLite (`study.sqlite`) and its runs in a sweep database (`runs.sqlite`), both in the
 output folder, so a killed calibration resumes: stored trials stay, a trial killed while running is marked
@@ -21,11 +23,14 @@ from space_ti.config import SimConfig
 from space_ti.errors import SpaceError
 from space_ti.io import atomic_path
 from space_ti.sweep.bounds import Bound
+from space_ti.sweep.claims import ClaimsMiss, check_claims, claims_miss
 from space_ti.sweep.db import Store
 from space_ti.sweep.points import Planner, rows_of, run_points
+from space_ti.sweep.report import build
 from space_ti.sweep.table1 import RATE_FLOOR, Cell, Loss, loss
 
 STUDY = "space-ti-calibration"
+TARGETS = ("table1", "claims")
 
 
 def _optuna():
@@ -42,6 +47,21 @@ def defaults_in(box: list[Bound]) -> dict[str, float]:
     return {b.name: min(max(float(getattr(SimConfig, b.name)), b.lo), b.hi) for b in box}
 
 
+def start_point(path: str | Path, box: list[Bound]) -> dict[str, float]:
+    """The box's parameters of a --config file, to be asked as a trial of its own: a point an earlier screen
+    found near the target, so the sampler starts from it. A value outside the box is an error."""
+    from space_ti.config import load_config
+
+    config = load_config(path)
+    point = {}
+    for b in box:
+        v = float(getattr(config, b.name))
+        if not b.lo <= v <= b.hi:
+            raise SpaceError(f"{path}: {b.name} = {v:g} is outside the box ({b.lo:g} to {b.hi:g})")
+        point[b.name] = v
+    return point
+
+
 def suggest(trial, box: list[Bound]) -> dict[str, float]:
     return {b.name: float(trial.suggest_int(b.name, int(b.lo), int(b.hi)) if b.whole
                           else trial.suggest_float(b.name, b.lo, b.hi)) for b in box}
@@ -50,24 +70,42 @@ def suggest(trial, box: list[Bound]) -> dict[str, float]:
 @dataclass
 class Evaluation:
     params: dict[str, float]
-    loss: Loss | None      # None when a run failed or a cell is undefined (`error`)
+    loss: Loss | None      # Table I's; None when a run failed or a cell is undefined (`error`)
     runs: int
     failed: int
     seconds: float
     error: str | None = None
+    claims: ClaimsMiss | None = None   # None when a run failed
+
+    def value(self, target: str) -> float | None:
+        if target == "claims":
+            return None if self.claims is None else self.claims.value
+        return None if self.loss is None else self.loss.value
+
+    def text(self, target: str) -> str:
+        table = ("Table I loss undefined" if self.loss is None else
+                 f"Table I loss {self.loss.value:.4f}, RMS log-ratio {self.loss.rms:.3f} over {len(self.loss.terms)} cells")
+        if self.claims is None:
+            return table
+        claims = (f"claims miss {self.claims.value:.4f} (RMS {self.claims.rms:.3f}), holding: "
+                  f"{', '.join(self.claims.holding) or 'none'}")
+        return f"{claims}; {table}" if target == "claims" else f"{table}; {claims}"
 
 
 class Calibration:
     def __init__(self, out_dir: Path, box: list[Bound], paper: list[Cell], train: Planner, test: Planner, *,
-                 seed: int, workers: int, executor: str = "local", scheduler: str | None = None,
-                 quiet: bool = False, log=print):
+                 seed: int, workers: int, target: str = "table1", start: list[dict[str, float]] = (),
+                 executor: str = "local", scheduler: str | None = None, quiet: bool = False, log=print):
+        if target not in TARGETS:
+            raise SpaceError(f"unknown calibration target {target!r} (choose from {', '.join(TARGETS)})")
         self.optuna = _optuna()
         self.out_dir, self.box, self.paper, self.train, self.test = out_dir, box, paper, train, test
-        self.seed, self.log = seed, log
+        self.seed, self.target, self.start, self.log = seed, target, list(start), log
         self.run_args = dict(workers=workers, executor=executor, scheduler=scheduler, quiet=quiet)
         self.db = out_dir / "runs.sqlite"
         self.setup = {"box": [[b.name, b.lo, b.hi] for b in box], "train": train.sample.describe(),
-                      "test": test.sample.describe(), "seed": seed, "rate_floor": RATE_FLOOR}
+                      "test": test.sample.describe(), "seed": seed, "rate_floor": RATE_FLOOR, "target": target,
+                      "start": self.start}
         self.study = self._open()
 
     # -------------------------------------------------------------------------------------------- study
@@ -84,9 +122,11 @@ class Calibration:
         if stored is None:
             study.set_user_attr("setup", json.loads(json.dumps(self.setup)))
             study.enqueue_trial(defaults_in(self.box), user_attrs={"defaults": True})
+            for point in self.start:
+                study.enqueue_trial(point, user_attrs={"start": True})
         elif stored != json.loads(json.dumps(self.setup)):
-            raise SpaceError(f"{self.out_dir}: holds a calibration with another box, sample or seed; give another "
-                             f"output folder (-o)")
+            raise SpaceError(f"{self.out_dir}: holds a calibration with another box, sample, seed, target or start "
+                             f"points; give another output folder (-o)")
         self._requeue_killed(study)
         return study
 
@@ -121,10 +161,11 @@ class Calibration:
         failed = sum(r["status"] != "ok" for r in rows)
         if failed:
             return Evaluation(params, None, len(rows), failed, stats.seconds, f"{failed} of {len(rows)} runs failed")
+        claims = claims_miss(check_claims(build(rows)))
         try:
-            return Evaluation(params, loss(rows, self.paper), len(rows), 0, stats.seconds)
-        except SpaceError as exc:  # a cell the runs leave undefined: these parameters cannot be scored
-            return Evaluation(params, None, len(rows), 0, stats.seconds, str(exc))
+            return Evaluation(params, loss(rows, self.paper), len(rows), 0, stats.seconds, claims=claims)
+        except SpaceError as exc:  # a cell the runs leave undefined: Table I cannot score these parameters
+            return Evaluation(params, None, len(rows), 0, stats.seconds, str(exc), claims=claims)
 
     def run(self, trials: int) -> None:
         states = self.optuna.trial.TrialState
@@ -135,17 +176,22 @@ class Calibration:
             trial = self.study.ask()
             params = suggest(trial, self.box)
             ev = self.evaluate(self.train, params, f"trial-{trial.number:04d}", "trial")
-            if ev.loss is None:
+            if ev.loss is not None:
+                trial.set_user_attr("rms_log_ratio", ev.loss.rms)
+                trial.set_user_attr("cells", len(ev.loss.terms))
+            if ev.claims is not None:
+                trial.set_user_attr("claims_miss", ev.claims.value)
+                trial.set_user_attr("claims_holding", ev.claims.holding)
+                trial.set_user_attr("claim_misses", ev.claims.misses)
+            value = ev.value(self.target)
+            if value is None:
                 trial.set_user_attr("error", ev.error)
                 self.study.tell(trial, state=states.FAIL)
                 self.log(f"trial {trial.number}: failed, {ev.error} ({ev.seconds:.0f} s)")
             else:
-                trial.set_user_attr("rms_log_ratio", ev.loss.rms)
-                trial.set_user_attr("cells", len(ev.loss.terms))
-                self.study.tell(trial, ev.loss.value)
+                self.study.tell(trial, value)
                 label = " (the defaults)" if trial.user_attrs.get("defaults") else ""
-                self.log(f"trial {trial.number}{label}: loss {ev.loss.value:.4f}, RMS log-ratio {ev.loss.rms:.3f} "
-                         f"over {len(ev.loss.terms)} cells, {ev.runs} runs, {ev.seconds:.0f} s")
+                self.log(f"trial {trial.number}{label}: {ev.text(self.target)}, {ev.runs} runs, {ev.seconds:.0f} s")
             done += 1
 
     def best(self):
@@ -191,30 +237,39 @@ def write_calibrated(path: Path, params: dict[str, float], comments: list[str]) 
         tmp.write_text(calibrated_toml(params, comments), encoding="utf-8")
 
 
-def _loss_text(ev: Evaluation | None) -> str:
-    if ev is None or ev.loss is None:
-        return "not evaluated" if ev is None else f"none ({ev.error})"
-    return f"{ev.loss.value:.4f} (RMS log-ratio {ev.loss.rms:.3f}, {len(ev.loss.terms)} cells)"
+def _score_text(ev: Evaluation | None, target: str) -> str:
+    if ev is None:
+        return "not evaluated"
+    return ev.text(target) if ev.value(target) is not None else f"none ({ev.error})"
+
+
+WHAT = {
+    "table1": ["space-ti calibrate: the set of the paper's unstated parameters that fitted its Table I",
+               "loss: mean squared natural log-ratio over the Table I cells the sample has (five contact rates,",
+               f"SPACE's T_cov and 1 + delta/100 per dataset and N), contact rates floored at {RATE_FLOOR:g}"],
+    "claims": ["space-ti calibrate --target claims: the set of the paper's unstated parameters nearest to making",
+               "loss: mean over the seven claims of the squared natural log of the factor by which each claim's",
+               "deciding number (worst over its checks) misses its range; 0 for a claim that holds"],
+}
 
 
 def summary_comments(cal: Calibration, best, test_best: Evaluation, test_defaults: Evaluation | None,
                      paper: Path) -> list[str]:
     defaults = cal.defaults_trial()
-    maps = cal.train.maps()
-    lines = ["space-ti calibrate: the set of the paper's unstated parameters that fitted its Table I",
-             f"({paper.name}) best on the training maps; use it with --config (run, sweep, figure, reproduce).",
-             "",
-             f"train loss {best.value:.4f} (RMS log-ratio {math.sqrt(best.value):.3f}), trial {best.number}"
-             + (" (the defaults)" if best.user_attrs.get("defaults") else ""),
-             f"test loss  {_loss_text(test_best)}",
-             f"defaults: train loss {defaults.value:.4f}, test loss {_loss_text(test_defaults)}"
-             if defaults else f"defaults: test loss {_loss_text(test_defaults)}",
-             "loss: mean squared natural log-ratio over the Table I cells the sample has (five contact rates,",
-             f"SPACE's T_cov and 1 + delta/100 per dataset and N), contact rates floored at {RATE_FLOOR:g}",
+    head, *how = WHAT[cal.target]
+    fitted = (f"({paper.name}) best on the training maps" if cal.target == "table1"
+              else "its seven claims hold together on the training maps")
+    train = (f"train loss {best.value:.4f} (RMS {math.sqrt(best.value):.3f}), trial {best.number}"
+             + (" (the defaults)" if best.user_attrs.get("defaults") else ""))
+    lines = [head, f"{fitted}; use it with --config (run, sweep, figure, reproduce).", "", train,
+             f"test loss  {_score_text(test_best, cal.target)}",
+             (f"defaults: train loss {defaults.value:.4f}, " if defaults else "defaults: ")
+             + f"test loss {_score_text(test_defaults, cal.target)}",
+             *how,
              f"trials: {len(cal.counted())} counted, TPE sampler seed {cal.seed}",
              f"sample: {json.dumps(cal.train.sample.describe())}",
              "training maps:"]
-    for ds, specs in maps.items():
+    for ds, specs in cal.train.maps().items():
         lines += [f"  {ds}: {s}" for s in specs]
     lines += ["test maps:"]
     for ds, specs in cal.test.maps().items():

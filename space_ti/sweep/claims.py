@@ -255,6 +255,18 @@ class Measure:
         values = [v for v in map(self.value, claim.checks) if v is not None]
         return max(values, key=self.outside) if values else None
 
+    def miss(self, v: float) -> float:
+        """By what factor `v` misses the range, as a natural log (0 inside): ln 2 is twice the bound or half
+        of it, in every measure's unit alike, so the misses of different claims add up. At most MISS_CAP."""
+        if self.lo is not None and v < self.lo:
+            return min(MISS_CAP, math.log(self.lo / v)) if v > 0 else MISS_CAP
+        if self.hi is not None and v > self.hi:
+            return min(MISS_CAP, math.log(v / self.hi)) if self.hi > 0 else MISS_CAP
+        return 0.0
+
+
+MISS_CAP = math.log(1000.0)   # a claim missed by more than 1000x, or undecidable by its number, counts this
+
 
 def _number(key: str):
     return lambda chk: chk.get(key) if _finite(chk.get(key)) else None
@@ -270,6 +282,34 @@ MEASURES = {
     "6": Measure("the higher of MinPos's and lane's contact rate over frontier's", _worst_guided, hi=1.0),
     "7": Measure("spread of path length per covered area", _number("spread"), hi=PATH_SPREAD, log=False),
 }
+
+
+@dataclass(frozen=True)
+class ClaimsMiss:
+    """How far a point's claims are from holding together: the mean over the seven claims of the squared miss
+    of each claim's deciding number, worst over its checks (`Measure.miss`). A claim that holds misses 0; one
+    whose number is in range but fails by a part its number leaves out (claim 2's p, claim 4 at N = 16, claim
+    1 on the floors) misses 0 too, and the verdicts (`holds`) say so; one that fails or cannot be decided with
+    no number to measure misses MISS_CAP."""
+    value: float
+    misses: dict[str, float]
+    holds: dict[str, bool | None]
+
+    @property
+    def rms(self) -> float:
+        return math.sqrt(self.value)
+
+    @property
+    def holding(self) -> list[str]:
+        return [cid for cid, h in self.holds.items() if h]
+
+
+def claims_miss(claims: list[Claim]) -> ClaimsMiss:
+    misses = {}
+    for c in claims:
+        worst = MEASURES[c.id].worst(c)
+        misses[c.id] = 0.0 if c.holds else MISS_CAP if worst is None else MEASURES[c.id].miss(worst)
+    return ClaimsMiss(sum(m * m for m in misses.values()) / len(misses), misses, {c.id: c.holds for c in claims})
 
 
 def _fmt(v) -> str:
