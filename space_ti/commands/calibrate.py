@@ -51,8 +51,9 @@ def main(args) -> int:
     from space_ti.sweep.table1 import read_paper
 
     out_name = args.out or ("calibrate" + ("-claims" if args.target == "claims" else "") + ("-quick" if args.quick else ""))
-    default_out = Path(out_name) / CLAIMS_OUT if args.target == "claims" else DEFAULT_OUT
-    config_out = check_output(args.config_out or str(default_out), (".toml",), "calibrated parameters")
+    in_out = args.config_out is None and args.target == "claims"   # written into the output folder, made below
+    config_out = None if in_out else check_output(args.config_out or str(DEFAULT_OUT), (".toml",),
+                                                  "calibrated parameters")
     box = bounds.resolve(bounds.parse_bounds(args.bound), args.params)
     start = [start_point(f, box) for f in args.start]
     folder = maps_dir(args.maps_dir)
@@ -62,6 +63,8 @@ def main(args) -> int:
     train, test = Planner(sample, folder), Planner(sample.for_half("test"), folder)
     trials = args.trials or (QUICK_TRIALS if args.quick else 100)
     out = output_folder(out_name)
+    if in_out:
+        config_out = check_output(str(out / CLAIMS_OUT), (".toml",), "calibrated parameters")
     print("The box (space_ti/sweep/bounds.py):")
     print("\n".join(bounds.table_lines(box)))
     workers = args.workers or default_workers()
