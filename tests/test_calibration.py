@@ -276,6 +276,39 @@ def test_a_killed_calibration_resumes_with_its_stored_trials(tmp_path):
     assert not (tmp_path / "t42.toml").exists()
 
 
+def test_a_claims_search_writes_its_best_point_into_its_folder_and_starts_from_given_points(tmp_path):
+    """--target claims on a sample too small to decide any claim: every trial misses by the cap, so the mechanics
+    show alone: the --start point is asked right after the defaults, the best set goes to best.toml in the
+    output folder, and the folder of a claims search is not resumed as a Table I calibration."""
+    from space_ti.sweep.calibrate import write_calibrated
+    from space_ti.sweep.claims import MISS_CAP
+
+    (tmp_path / "tiny.toml").write_text(TINY)
+    (tmp_path / "table1.csv").write_text(PAPER)
+    write_calibrated(tmp_path / "near.toml", {"w_n": 7.5, "d_n": 0.35}, ["a point a screen found"])
+    args = ["calibrate", "--target", "claims", "--preset", "tiny.toml", "--paper", "table1.csv", "--params", "w_n,d_n",
+            "--seeds", "1", "--trials", "2", "--start", "near.toml", "-o", "search", "--workers", "1", "--quiet"]
+    res = cli(*args, cwd=tmp_path)
+    assert res.returncode == 0, res.stderr
+    lines = [line for line in res.stdout.splitlines() if line.startswith("trial ")]
+    assert [line.split(":")[0] for line in lines] == ["trial 0 (the defaults)", "trial 1"]
+    assert all(f"claims miss {MISS_CAP ** 2:.4f}" in line and "holding: none" in line for line in lines), lines
+    text = (tmp_path / "search" / "best.toml").read_text()
+    assert "# space-ti calibrate --target claims:" in text and "# test loss  claims miss " in text, text
+    assert not (tmp_path / "scenes").exists()
+    with sqlite3.connect(tmp_path / "search" / "study.sqlite") as con:
+        params = dict(con.execute("SELECT param_name, param_value FROM trial_params JOIN trials USING (trial_id) "
+                                  "WHERE number = 1"))
+    assert params == {"w_n": 7.5, "d_n": 0.35}
+    table1 = [a for a in args if a not in ("--target", "claims")] + ["--config-out", "c.toml"]
+    one_line_error(cli(*table1, cwd=tmp_path), "holds a calibration with another box, sample, seed, target")
+    write_calibrated(tmp_path / "far.toml", {"w_n": 9.0}, [])
+    far = [a if a != "near.toml" else "far.toml" for a in args[:-5]] + ["-o", "other"]
+    one_line_error(cli(*far, cwd=tmp_path),
+                   "far.toml: w_n = 9 is outside the box (1 to 8)")
+    assert not (tmp_path / "other").exists()
+
+
 def test_the_calibrated_file_is_used_by_run_sweep_and_reproduce(tmp_path, monkeypatch):
     from space_ti.cli import main
     from space_ti.commands import reproduce

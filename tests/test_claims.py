@@ -159,3 +159,35 @@ def test_claims_of_a_built_report_are_json_ready():
     assert "    HouseExpo: undecided; not in the report" in claim_lines(claims)
     assert not any(isinstance(v, float) and math.isnan(v) for c in claims for chk in c.checks for v in chk.values())
     assert copy.deepcopy(claims) == claims
+
+
+def test_the_claims_miss_is_zero_where_every_claim_holds_and_counts_misses_as_log_factors():
+    from space_ti.sweep.claims import MISS_CAP, claims_miss
+
+    got = claims_miss(check_claims(paper_doc()))
+    assert got.value == 0.0 and got.holding == list("1234567")
+    doc = paper_doc()
+    set_cmp(doc, "KTH", 64, "delta_t_cov_pct", 4.0)            # twice claim 4's 2 %
+    set_rate(doc, "KTH", 256, "mmpf", 0.954 * 0.75)           # MMPF / SPACE 0.75: half of claim 5's 1.5
+    set_cmp(doc, "HouseExpo", 64, "gain", 17.1 * 4)           # four times the top of claim 2's range
+    got = claims_miss(check_claims(doc))
+    ln2 = math.log(2.0)
+    assert got.misses == pytest.approx({"1": 0.0, "2": 2 * ln2, "3": 0.0, "4": ln2, "5": ln2, "6": 0.0, "7": 0.0})
+    assert got.value == pytest.approx((4 + 1 + 1) * ln2 ** 2 / 7) and got.rms == pytest.approx(math.sqrt(got.value))
+    assert got.holding == ["1", "3", "6", "7"]
+    # A part the deciding number leaves out fails the claim, not the miss; the verdict keeps it.
+    doc = paper_doc()
+    set_cmp(doc, "KTH", 128, "p", 0.002)
+    got = claims_miss(check_claims(doc))
+    assert got.holds["2"] is False and got.misses["2"] == 0.0
+    # No number to measure: a full miss; so is a share of zero, and a miss beyond the cap is the cap.
+    doc = paper_doc()
+    for ds in doc["datasets"]:
+        ds["rows"] = [r for r in ds["rows"] if r["N"] < 64]
+    got = claims_miss(check_claims(doc))
+    assert all(got.misses[c] == MISS_CAP for c in "123456") and got.misses["7"] == 0.0
+    doc = paper_doc()
+    set_cmp(doc, "KTH", 64, "no_more_contacts", 0.0)
+    set_cmp(doc, "KTH", 128, "gain", 17.1 * 1e5)
+    got = claims_miss(check_claims(doc))
+    assert got.misses["3"] == MISS_CAP and got.misses["2"] == MISS_CAP
