@@ -181,9 +181,14 @@ class Simulation:
     def headings(self, env: int = 0) -> np.ndarray:
         return self.state.theta.to_numpy()[env, : self.state.robot_count]
 
-    def _grid(self, field, env: int) -> np.ndarray:
+    def _grids(self, field) -> np.ndarray:
+        """(B, H, W) of a per-cell field from one copy of it, which spans the whole batch and the state's
+        capacity (a sweep's state may be sized for a larger map than this one)."""
         shape = self.scene.plan.occ.shape
-        return field.to_numpy()[env, : shape[0] * shape[1]].reshape(shape)
+        return field.to_numpy()[:, : shape[0] * shape[1]].reshape(-1, *shape)
+
+    def _grid(self, field, env: int) -> np.ndarray:
+        return self._grids(field)[env]
 
     def known_map(self, env: int = 0) -> np.ndarray:
         """(H, W) int8: 0 unknown, 1 free, 2 obstacle."""
@@ -233,11 +238,8 @@ class Simulation:
         return self._grid(self.state.heat, env).astype(np.int64)
 
     def contact_heats(self) -> list[np.ndarray]:
-        """`contact_heat` of every environment from one copy of the field, which spans the whole batch and
-        the state's capacity (a sweep's state may be sized for a larger map than this one)."""
-        shape = self.scene.plan.occ.shape
-        return [h.reshape(shape).astype(np.int64)
-                for h in self.state.heat.to_numpy()[:, : shape[0] * shape[1]]]
+        """`contact_heat` of every environment from one copy of the field."""
+        return list(self._grids(self.state.heat).astype(np.int64))
 
     def place_classes(self) -> np.ndarray:
         """(H, W) place class of every cell (space_ti.anatomy.PLACES), computed once per scene."""
