@@ -50,7 +50,8 @@ def main(args) -> int:
     from space_ti.sweep.runner import default_workers
     from space_ti.sweep.table1 import read_paper
 
-    out_name = args.out or ("calibrate" + ("-claims" if args.target == "claims" else "") + ("-quick" if args.quick else ""))
+    kind = "-claims" if args.target == "claims" else ""
+    out_name = args.out or "calibrate" + kind + ("-quick" if args.quick else "")
     in_out = args.config_out is None and args.target == "claims"   # written into the output folder, made below
     config_out = None if in_out else check_output(args.config_out or str(DEFAULT_OUT), (".toml",),
                                                   "calibrated parameters")

@@ -84,7 +84,8 @@ class Evaluation:
 
     def text(self, target: str) -> str:
         table = ("Table I loss undefined" if self.loss is None else
-                 f"Table I loss {self.loss.value:.4f}, RMS log-ratio {self.loss.rms:.3f} over {len(self.loss.terms)} cells")
+                 f"Table I loss {self.loss.value:.4f}, RMS log-ratio {self.loss.rms:.3f} over {len(self.loss.terms)} "
+                 "cells")
         if self.claims is None:
             return table
         claims = (f"claims miss {self.claims.value:.4f} (RMS {self.claims.rms:.3f}), holding: "
