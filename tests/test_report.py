@@ -254,6 +254,16 @@ def test_report_cli(tmp_path):
     assert "## The paper's claims" in (out / "table1.md").read_text()
     claims = json.loads((out / "results.json").read_text())["claims"]
     assert [c["holds"] for c in claims] == [None, False, True, False, True, None, None]
+    # How far the claims are from holding: gain 5.5x and p 0.018 (in range, p out), Δ +2.8 %, undecided claims.
+    from space_ti.sweep.claims import MISS_CAP
+
+    miss = json.loads((out / "results.json").read_text())["claims_miss"]
+    delta = next(chk["delta_t_cov_pct"] for chk in claims[3]["checks"] if chk["N"] == 64)
+    assert 2.7 < delta < 2.9
+    assert miss["misses"] == pytest.approx({"1": MISS_CAP, "2": 0.0, "3": 0.0, "4": math.log(delta / 2.0), "5": 0.0,
+                                            "6": MISS_CAP, "7": MISS_CAP}, rel=1e-12)
+    assert f"the paper's claims on these runs, claims miss {miss['value']:.3f} (RMS {miss['rms']:.3f}; " in res.stdout
+    assert f"Claims miss {miss['value']:.3f} (RMS {miss['rms']:.3f})" in (out / "table1.md").read_text()
     missing = subprocess.run([sys.executable, "-m", "space_ti.cli", "report", str(tmp_path / "none.sqlite")],
                              capture_output=True, text=True, timeout=120)
     assert missing.returncode == 2 and missing.stderr.strip() == \

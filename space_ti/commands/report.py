@@ -38,7 +38,7 @@ def paper_table_of(arg: str | None, maps: str | None) -> tuple[Path, list] | Non
 
 def report(db: str, out: str, readings: str | None = None, paper: tuple[Path, list] | None = None) -> dict[str, Path]:
     from space_ti.config import parse_list
-    from space_ti.sweep.claims import claim_lines
+    from space_ti.sweep.claims import claim_lines, claims_miss
     from space_ti.sweep.db import Store
     from space_ti.sweep.report import as_readings, paper_comparison, write_report
 
@@ -63,7 +63,7 @@ def report(db: str, out: str, readings: str | None = None, paper: tuple[Path, li
     if cmp is not None:
         print(f"against the paper's Table I ({paper[0]}): " + (cmp["error"] if "error" in cmp else
               f"RMS log-ratio {cmp['rms_log_ratio']:.2f} over {cmp['cells']} cells, {cmp['within_2x']} within 2x"))
-    print("the paper's claims on these runs:")
+    print(f"the paper's claims on these runs, {claims_miss(claims).text()}:")
     print("\n".join(claim_lines(claims)))
     return paths
 

@@ -303,6 +303,13 @@ class ClaimsMiss:
     def holding(self) -> list[str]:
         return [cid for cid, h in self.holds.items() if h]
 
+    def text(self) -> str:
+        return (f"claims miss {self.value:.3f} (RMS {self.rms:.3f}; per claim "
+                + ", ".join(f"({cid}) {m:.2f}" for cid, m in self.misses.items()) + ")")
+
+    def as_dict(self) -> dict:
+        return {"value": self.value, "rms": self.rms, "misses": self.misses}
+
 
 def claims_miss(claims: list[Claim]) -> ClaimsMiss:
     misses = {}

@@ -19,7 +19,7 @@ from pathlib import Path
 from space_ti.config import SimConfig
 from space_ti.errors import SpaceError
 from space_ti.io import atomic_path, write_json
-from space_ti.sweep.claims import Claim, check_claims, claim_lines
+from space_ti.sweep.claims import Claim, check_claims, claim_lines, claims_miss
 from space_ti.sweep.stats import WILCOXON_ZERO_METHOD, paired_t_test, summarize, wilcoxon_signed_rank
 
 METHOD_ORDER = ("frontier", "mmpf", "alloc", "lane", "space", "random")
@@ -230,6 +230,11 @@ def markdown(doc: dict) -> str:
         lines += _paper_lines(doc["paper"])
     if doc.get("claims"):
         lines += ["## The paper's claims", ""]
+        if doc.get("claims_miss"):
+            miss = doc["claims_miss"]
+            lines += [f"Claims miss {miss['value']:.3f} (RMS {miss['rms']:.3f}): the mean over the claims of the squared "
+                      "log-factor by which each claim's deciding number misses its range (`calibrate --target "
+                      "claims`); per claim " + ", ".join(f"({c}) {m:.2f}" for c, m in miss["misses"].items()) + ".", ""]
         for line in claim_lines(doc["claims"]):
             lines.append(f"  - {line.strip()}" if line.startswith(" ") else f"- {line}")
         lines.append("")
@@ -399,6 +404,7 @@ def write_report(rows: list[dict], out_dir: Path, scenes: dict | None = None,
         doc["paper"] = paper
     claims = check_claims(doc)
     doc["claims"] = [c.as_dict() for c in claims]
+    doc["claims_miss"] = claims_miss(claims).as_dict()
     doc["anatomy"] = anatomy_report.build(rows, _method_order)
     paths = {name: out_dir / name for name in OUTPUTS}
     for path in anatomy_report.write_heat_maps(doc["anatomy"], rows, scenes or {}, LABELS, _method_order, out_dir):
