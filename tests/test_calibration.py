@@ -292,9 +292,10 @@ def test_a_claims_search_writes_its_best_point_into_its_folder_and_starts_from_g
     assert res.returncode == 0, res.stderr
     lines = [line for line in res.stdout.splitlines() if line.startswith("trial ")]
     assert [line.split(":")[0] for line in lines] == ["trial 0 (the defaults)", "trial 1"]
-    assert all(f"claims miss {MISS_CAP ** 2:.4f}" in line and "holding: none" in line for line in lines), lines
+    assert all(f": loss {MISS_CAP ** 2:.4f} (claims miss, RMS " in line and "holding: none; Table I loss " in line
+               for line in lines), lines
     text = (tmp_path / "search" / "best.toml").read_text()
-    assert "# space-ti calibrate --target claims:" in text and "# test loss  claims miss " in text, text
+    assert "# space-ti calibrate --target claims:" in text and "(claims miss, RMS " in text, text
     assert not (tmp_path / "scenes").exists()
     with sqlite3.connect(tmp_path / "search" / "study.sqlite") as con:
         params = dict(con.execute("SELECT param_name, param_value FROM trial_params JOIN trials USING (trial_id) "

@@ -83,14 +83,15 @@ class Evaluation:
         return None if self.loss is None else self.loss.value
 
     def text(self, target: str) -> str:
-        table = ("Table I loss undefined" if self.loss is None else
-                 f"Table I loss {self.loss.value:.4f}, RMS log-ratio {self.loss.rms:.3f} over {len(self.loss.terms)} "
-                 "cells")
+        """The target's value first (what the trial is scored by), then the other target's."""
+        table = ("undefined" if self.loss is None else
+                 f"{self.loss.value:.4f} (RMS log-ratio {self.loss.rms:.3f}, {len(self.loss.terms)} cells)")
         if self.claims is None:
             return table
-        claims = (f"claims miss {self.claims.value:.4f} (RMS {self.claims.rms:.3f}), holding: "
-                  f"{', '.join(self.claims.holding) or 'none'}")
-        return f"{claims}; {table}" if target == "claims" else f"{table}; {claims}"
+        holding = f"holding: {', '.join(self.claims.holding) or 'none'}"
+        if target == "claims":
+            return f"{self.claims.value:.4f} (claims miss, RMS {self.claims.rms:.3f}), {holding}; Table I loss {table}"
+        return f"{table}; claims miss {self.claims.value:.4f} (RMS {self.claims.rms:.3f}), {holding}"
 
 
 class Calibration:
@@ -192,7 +193,8 @@ class Calibration:
             else:
                 self.study.tell(trial, value)
                 label = " (the defaults)" if trial.user_attrs.get("defaults") else ""
-                self.log(f"trial {trial.number}{label}: {ev.text(self.target)}, {ev.runs} runs, {ev.seconds:.0f} s")
+                self.log(f"trial {trial.number}{label}: loss {ev.text(self.target)}, {ev.runs} runs, "
+                         f"{ev.seconds:.0f} s")
             done += 1
 
     def best(self):
