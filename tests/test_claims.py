@@ -191,3 +191,23 @@ def test_the_claims_miss_is_zero_where_every_claim_holds_and_counts_misses_as_lo
     set_cmp(doc, "KTH", 128, "gain", 17.1 * 1e5)
     got = claims_miss(check_claims(doc))
     assert got.misses["3"] == MISS_CAP and got.misses["2"] == MISS_CAP
+
+
+def test_a_miss_over_some_claims_is_their_mean_and_keeps_every_claims_verdict():
+    from space_ti.sweep.claims import claim_ids, claims_miss
+
+    doc = paper_doc()
+    set_cmp(doc, "KTH", 64, "delta_t_cov_pct", 4.0)            # claim 4 missed by a factor of 2
+    set_cmp(doc, "HouseExpo", 64, "gain", 17.1 * 4)           # claim 2 by a factor of 4
+    claims = check_claims(doc)
+    ln2 = math.log(2.0)
+    assert claim_ids("4,2") == ("2", "4")
+    some = claims_miss(claims, claim_ids("4,2"))
+    assert some.value == pytest.approx((4 + 1) * ln2 ** 2 / 2) and some.name == "miss of claims 2, 4"
+    one = claims_miss(claims, ("7",))
+    assert one.value == 0.0 and one.name == "miss of claim 7"
+    every = claims_miss(claims)
+    assert every.value == pytest.approx(5 * ln2 ** 2 / 7) and every.name == "claims miss"
+    assert one.misses == some.misses == every.misses and one.holds == every.holds
+    assert one.holding == ["1", "3", "5", "6", "7"]
+    assert some.text().startswith("miss of claims 2, 4 1.201 (RMS 1.096; per claim (1) 0.00, (2) 1.39")

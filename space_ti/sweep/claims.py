@@ -17,6 +17,8 @@ import math
 from dataclasses import dataclass, field
 from typing import Callable
 
+from space_ti.errors import SpaceError
+
 HOMES, FLOORS = "HouseExpo", "KTH"       # dataset labels of the paper presets
 FIVE = ("frontier", "mmpf", "alloc", "lane", "space")
 CONGESTED_N = 64                        # the paper's "congested sizes": N >= 64, where the gain is defined
@@ -286,14 +288,15 @@ MEASURES = {
 
 @dataclass(frozen=True)
 class ClaimsMiss:
-    """How far a point's claims are from holding together: the mean over the seven claims of the squared miss
-    of each claim's deciding number, worst over its checks (`Measure.miss`). A claim that holds misses 0; one
-    whose number is in range but fails by a part its number leaves out (claim 2's p, claim 4 at N = 16, claim
-    1 on the floors) misses 0 too, and the verdicts (`holds`) say so; one that fails or cannot be decided with
-    no number to measure misses MISS_CAP."""
+    """How far a point's claims are from holding together: the mean over the claims `over` (by default all
+    seven) of the squared miss of each claim's deciding number, worst over its checks (`Measure.miss`). A claim
+    that holds misses 0; one whose number is in range but fails by a part its number leaves out (claim 2's p,
+    claim 4 at N = 16, claim 1 on the floors) misses 0 too, and the verdicts (`holds`) say so; one that fails
+    or cannot be decided with no number to measure misses MISS_CAP. `misses` and `holds` keep every claim."""
     value: float
     misses: dict[str, float]
     holds: dict[str, bool | None]
+    over: tuple[str, ...] = tuple(TEXTS)
 
     @property
     def rms(self) -> float:
@@ -303,20 +306,41 @@ class ClaimsMiss:
     def holding(self) -> list[str]:
         return [cid for cid, h in self.holds.items() if h]
 
+    @property
+    def name(self) -> str:
+        """'claims miss' over all seven claims, else which claims it is the miss of."""
+        if self.over == tuple(TEXTS):
+            return "claims miss"
+        return ("miss of claims " if len(self.over) > 1 else "miss of claim ") + ", ".join(self.over)
+
     def text(self) -> str:
-        return (f"claims miss {self.value:.3f} (RMS {self.rms:.3f}; per claim "
+        return (f"{self.name} {self.value:.3f} (RMS {self.rms:.3f}; per claim "
                 + ", ".join(f"({cid}) {m:.2f}" for cid, m in self.misses.items()) + ")")
 
     def as_dict(self) -> dict:
         return {"value": self.value, "rms": self.rms, "misses": self.misses}
 
 
-def claims_miss(claims: list[Claim]) -> ClaimsMiss:
+def claim_ids(text: str) -> tuple[str, ...]:
+    """The claims of a comma-separated list ('1,7'), in the claims' order; an unknown or repeated one is an
+    error naming it."""
+    ids = [t.strip() for t in text.split(",")]
+    unknown = [i for i in ids if i not in TEXTS]
+    if unknown:
+        raise SpaceError(f"unknown claim {', '.join(unknown) or repr(text)} (the claims are {', '.join(TEXTS)})")
+    if len(set(ids)) != len(ids):
+        raise SpaceError(f"claim list {text!r} names a claim twice")
+    return tuple(i for i in TEXTS if i in ids)
+
+
+def claims_miss(claims: list[Claim], over: tuple[str, ...] | None = None) -> ClaimsMiss:
     misses = {}
     for c in claims:
         worst = MEASURES[c.id].worst(c)
         misses[c.id] = 0.0 if c.holds else MISS_CAP if worst is None else MEASURES[c.id].miss(worst)
-    return ClaimsMiss(sum(m * m for m in misses.values()) / len(misses), misses, {c.id: c.holds for c in claims})
+    over = tuple(misses) if over is None else over
+    return ClaimsMiss(sum(misses[cid] ** 2 for cid in over) / len(over), misses, {c.id: c.holds for c in claims},
+                      over)
 
 
 def _fmt(v) -> str:
