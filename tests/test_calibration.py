@@ -173,8 +173,12 @@ def test_the_trade_off_puts_a_point_in_the_box_only_where_both_claims_hold():
     points = [PointClaims("db", name, {}, {}, worst) for name, worst in (
         ("both", {"4": 1.5, "5": 2.0}), ("slow", {"4": 6.0, "5": 2.0}), ("unsafe", {"4": 0.5, "5": 1.1}),
         ("no delta", {"5": 2.0}), ("no ratio", {"4": 1.0, "5": None}))]
-    assert tradeoff(points, "5") == [("db", "both", 1.5, 2.0, True), ("db", "slow", 6.0, 2.0, False),
-                                     ("db", "unsafe", 0.5, 1.1, False)]
+    assert tradeoff(points, "4", "5") == [("db", "both", 1.5, 2.0, True), ("db", "slow", 6.0, 2.0, False),
+                                          ("db", "unsafe", 0.5, 1.1, False)]
+    travel = [PointClaims("db", name, {}, {}, worst) for name, worst in (
+        ("both", {"7": 0.04, "2": 5.0}), ("long paths", {"7": 0.09, "2": 5.0}), ("no gain", {"7": 0.02, "2": 1.2}))]
+    assert tradeoff(travel, "7", "2") == [("db", "both", 0.04, 5.0, True), ("db", "long paths", 0.09, 5.0, False),
+                                          ("db", "no gain", 0.02, 1.2, False)]
 
 
 @pytest.mark.parametrize("command, args, match", [
@@ -187,6 +191,9 @@ def test_the_trade_off_puts_a_point_in_the_box_only_where_both_claims_hold():
     ("sensitivity", ["--bound", "d_n=0.3:0.7", "--bound", "rab_range=0.65:1.5"],
      "d_n up to 0.7 m exceeds rab_range down to 0.65 m"),
     ("calibrate", ["--params", "w_n,bogus"], "'bogus' is not a parameter of the box"),
+    ("calibrate", ["--claims", "7"], "--claims is a target of --target claims"),
+    ("calibrate", ["--target", "claims", "--claims", "1,8"], "unknown claim 8 (the claims are 1, 2, 3, 4, 5, 6, 7)"),
+    ("calibrate", ["--target", "claims", "--claims", "7,7"], "claim list '7,7' names a claim twice"),
 ])
 def test_bad_bounds_are_one_line_errors(tmp_path, command, args, match):
     extra = ["--config-out", tmp_path / "c.toml"] if command == "calibrate" else []
@@ -303,6 +310,8 @@ def test_a_claims_search_writes_its_best_point_into_its_folder_and_starts_from_g
     assert params == {"w_n": 7.5, "d_n": 0.35}
     table1 = [a for a in args if a not in ("--target", "claims")] + ["--config-out", "c.toml"]
     one_line_error(cli(*table1, cwd=tmp_path), "holds a calibration with another box, sample, seed, target")
+    one_line_error(cli(*args, "--claims", "7", cwd=tmp_path), "holds a calibration with another box, sample, seed, "
+                   "target, claims")
     write_calibrated(tmp_path / "far.toml", {"w_n": 9.0}, [])
     far = [a if a != "near.toml" else "far.toml" for a in args[:-5]] + ["-o", "other"]
     one_line_error(cli(*far, cwd=tmp_path),

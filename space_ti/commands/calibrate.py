@@ -30,6 +30,9 @@ def register(sub) -> None:
     p.add_argument("--config-out", metavar="F.toml",
                    help=f"where the calibrated parameters go (default {DEFAULT_OUT}; --target claims: "
                         f"{CLAIMS_OUT} in the output folder)")
+    p.add_argument("--claims", metavar="ID,ID,..",
+                   help="with --target claims: the claims whose miss is the loss (default all seven), e.g. 7 to "
+                        "ask whether claim 7 can hold anywhere in the box")
     p.add_argument("--start", action="append", default=[], metavar="F.toml",
                    help="a --config file whose parameters are asked as a trial after the defaults, e.g. a point "
                         "of a screen (`space-ti point-config`) found near the target (repeatable; a new study only)")
@@ -42,14 +45,19 @@ def register(sub) -> None:
 
 
 def main(args) -> int:
+    from space_ti.errors import SpaceError
     from space_ti.io import check_output
     from space_ti.paths import maps_dir, paper_table
     from space_ti.sweep import bounds
     from space_ti.sweep.calibrate import Calibration, start_point, summary_comments, write_calibrated
+    from space_ti.sweep.claims import claim_ids
     from space_ti.sweep.points import Planner
     from space_ti.sweep.runner import default_workers
     from space_ti.sweep.table1 import read_paper
 
+    if args.claims is not None and args.target != "claims":
+        raise SpaceError("--claims is a target of --target claims")
+    claims = None if args.claims is None else claim_ids(args.claims)
     kind = "-claims" if args.target == "claims" else ""
     out_name = args.out or "calibrate" + kind + ("-quick" if args.quick else "")
     in_out = args.config_out is None and args.target == "claims"   # written into the output folder, made below
@@ -73,7 +81,7 @@ def main(args) -> int:
           f"into {out} with {workers} {args.executor} workers", flush=True)
     began = time.perf_counter()
     cal = Calibration(out, box, paper, train, test, seed=args.seed, workers=workers, target=args.target, start=start,
-                      executor=args.executor, scheduler=args.scheduler, quiet=args.quiet,
+                      claims=claims, executor=args.executor, scheduler=args.scheduler, quiet=args.quiet,
                       log=lambda line: print(line, flush=True))
     cal.run(trials)
     best = cal.best()

@@ -35,8 +35,8 @@ def main(args) -> int:
         share = "--" if s.points == 0 else f"{100 * s.holds:.0f} %"
         near = "" if s.nearest is None else f"; nearest {s.nearest[0]:.3g} at {s.nearest[1]}"
         print(f"{s.source} claim {s.claim}: holds at {share} of {s.points} decided points{near}")
-    for claim in TRADEOFF:
-        both = [f"{point} ({source})" for source, point, _, _, inside in tradeoff(points, claim) if inside]
-        print(f"claim 4's |Δ| and claim {claim}'s measure both in range: at {', '.join(both) if both else 'no point'}")
+    for across, up in TRADEOFF:
+        both = [f"{point} ({source})" for source, point, _, _, inside in tradeoff(points, across, up) if inside]
+        print(f"claim {across}'s and claim {up}'s measures both in range: at {', '.join(both) if both else 'no point'}")
     print(f"table: {paths['claims_map.md']}  figures: {paths['claims_map.png']}, {paths['claims_map_tradeoff.png']}")
     return 0

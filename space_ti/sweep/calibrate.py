@@ -1,7 +1,8 @@
 """Calibration of the plausible box with Optuna: one parameter set shared by every method, fitted on the
 training half of the presets' maps and scored on the test half. The target is the paper's Table I (`table1`:
 the mean squared log-ratio of its cells) or its seven claims (`claims`: the mean squared miss of each claim's
-deciding number, `space_ti.sweep.claims.claims_miss`), a search for a point where the claims hold together.
+deciding number, `space_ti.sweep.claims.claims_miss`), a search for a point where the claims hold together, or
+where some of them do (`claims=("7",)`: can claim 7 hold anywhere in the box?).
 
 The study lives in SQLite (`study.sqlite`) and its runs in a sweep database (`runs.sqlite`), both in the
 output folder, so a killed calibration resumes: stored trials stay, a trial killed while running is marked
@@ -90,24 +91,29 @@ class Evaluation:
             return table
         holding = f"holding: {', '.join(self.claims.holding) or 'none'}"
         if target == "claims":
-            return f"{self.claims.value:.4f} (claims miss, RMS {self.claims.rms:.3f}), {holding}; Table I loss {table}"
-        return f"{table}; claims miss {self.claims.value:.4f} (RMS {self.claims.rms:.3f}), {holding}"
+            return (f"{self.claims.value:.4f} ({self.claims.name}, RMS {self.claims.rms:.3f}), {holding}; "
+                    f"Table I loss {table}")
+        return f"{table}; {self.claims.name} {self.claims.value:.4f} (RMS {self.claims.rms:.3f}), {holding}"
 
 
 class Calibration:
     def __init__(self, out_dir: Path, box: list[Bound], paper: list[Cell], train: Planner, test: Planner, *,
                  seed: int, workers: int, target: str = "table1", start: list[dict[str, float]] = (),
-                 executor: str = "local", scheduler: str | None = None, quiet: bool = False, log=print):
+                 claims: tuple[str, ...] | None = None, executor: str = "local", scheduler: str | None = None,
+                 quiet: bool = False, log=print):
         if target not in TARGETS:
             raise SpaceError(f"unknown calibration target {target!r} (choose from {', '.join(TARGETS)})")
         self.optuna = _optuna()
         self.out_dir, self.box, self.paper, self.train, self.test = out_dir, box, paper, train, test
         self.seed, self.target, self.start, self.log = seed, target, list(start), log
+        self.claims = claims   # --target claims: the claims the claims miss is taken over; None: all seven
         self.run_args = dict(workers=workers, executor=executor, scheduler=scheduler, quiet=quiet)
         self.db = out_dir / "runs.sqlite"
         self.setup = {"box": [[b.name, b.lo, b.hi] for b in box], "train": train.sample.describe(),
                       "test": test.sample.describe(), "seed": seed, "rate_floor": RATE_FLOOR, "target": target,
                       "start": self.start}
+        if claims is not None:   # absent for all seven, so a study of all seven made before the list resumes
+            self.setup["claims"] = list(claims)
         self.study = self._open()
 
     # -------------------------------------------------------------------------------------------- study
@@ -127,8 +133,8 @@ class Calibration:
             for point in self.start:
                 study.enqueue_trial(point, user_attrs={"start": True})
         elif stored != json.loads(json.dumps(self.setup)):
-            raise SpaceError(f"{self.out_dir}: holds a calibration with another box, sample, seed, target or start "
-                             f"points; give another output folder (-o)")
+            raise SpaceError(f"{self.out_dir}: holds a calibration with another box, sample, seed, target, claims "
+                             f"or start points; give another output folder (-o)")
         self._requeue_killed(study)
         return study
 
@@ -163,7 +169,7 @@ class Calibration:
         failed = sum(r["status"] != "ok" for r in rows)
         if failed:
             return Evaluation(params, None, len(rows), failed, stats.seconds, f"{failed} of {len(rows)} runs failed")
-        claims = claims_miss(check_claims(build(rows)))
+        claims = claims_miss(check_claims(build(rows)), self.claims)
         try:
             return Evaluation(params, loss(rows, self.paper), len(rows), 0, stats.seconds, claims=claims)
         except SpaceError as exc:  # a cell the runs leave undefined: Table I cannot score these parameters
@@ -246,22 +252,39 @@ def _score_text(ev: Evaluation | None, target: str) -> str:
     return ev.text(target) if ev.value(target) is not None else f"none ({ev.error})"
 
 
-WHAT = {
-    "table1": ["space-ti calibrate: the set of the paper's unstated parameters that fitted its Table I",
-               "loss: mean squared natural log-ratio over the Table I cells the sample has (five contact rates,",
-               f"SPACE's T_cov and 1 + delta/100 per dataset and N), contact rates floored at {RATE_FLOOR:g}"],
-    "claims": ["space-ti calibrate --target claims: the set of the paper's unstated parameters nearest to making",
-               "loss: mean over the seven claims of the squared natural log of the factor by which each claim's",
-               "deciding number (worst over its checks) misses its range; 0 for a claim that holds"],
-}
+TABLE1_WHAT = ["space-ti calibrate: the set of the paper's unstated parameters that fitted its Table I",
+              "loss: mean squared natural log-ratio over the Table I cells the sample has (five contact rates,",
+              f"SPACE's T_cov and 1 + delta/100 per dataset and N), contact rates floored at {RATE_FLOOR:g}"]
+
+
+def _claims_words(claims: tuple[str, ...] | None) -> tuple[str, str]:
+    """(the claims a search targets, and what it looks for), in words."""
+    if claims is None:
+        return "the seven claims", "its seven claims hold together"
+    if len(claims) == 1:
+        return f"claim {claims[0]}", f"claim {claims[0]} holds"
+    listed = ", ".join(claims)
+    return f"claims {listed}", f"claims {listed} hold together"
+
+
+def what_lines(cal: Calibration) -> list[str]:
+    """What the calibration fitted and by what loss, for the written file's comment block."""
+    if cal.target == "table1":
+        return TABLE1_WHAT
+    which = _claims_words(cal.claims)[0]
+    option = "" if cal.claims is None else f" --claims {','.join(cal.claims)}"
+    return [f"space-ti calibrate --target claims{option}: the set of the paper's unstated parameters nearest to "
+            "making",
+            f"loss: mean over {which} of the squared natural log of the factor by which each claim's",
+            "deciding number (worst over its checks) misses its range; 0 for a claim that holds"]
 
 
 def summary_comments(cal: Calibration, best, test_best: Evaluation, test_defaults: Evaluation | None,
                      paper: Path) -> list[str]:
     defaults = cal.defaults_trial()
-    head, *how = WHAT[cal.target]
+    head, *how = what_lines(cal)
     fitted = (f"({paper.name}) best on the training maps" if cal.target == "table1"
-              else "its seven claims hold together on the training maps")
+              else f"{_claims_words(cal.claims)[1]} on the training maps")
     train = (f"train loss {best.value:.4f} (RMS {math.sqrt(best.value):.3f}), trial {best.number}"
              + (" (the defaults)" if best.user_attrs.get("defaults") else ""))
     lines = [head, f"{fitted}; use it with --config (run, sweep, figure, reproduce).", "", train,

@@ -10,8 +10,8 @@ points: how far the box is from a claim that holds nowhere. "Breaks along" compa
 the share of points where the claim holds among those in the upper half of the parameter's range with the
 share in the lower half: a difference near -1 says the claim holds at low values only, near
 +1 at high values only, near 0 that this parameter does not decide it. A second figure sets each point's
-worst coverage-time check (claim 4) against its worst safety checks (claims 2 and 5): the trade-off that
-decides whether the claims can hold together.
+worst coverage-time check (claim 4) and its worst path spread (claim 7) against its worst safety checks
+(claims 2 and 5): the trade-offs that decide whether the claims can hold together.
 """
 
 from __future__ import annotations
@@ -29,8 +29,8 @@ from space_ti.sweep.report import build
 ROLES = ("morris", "trial")
 OUTPUTS = ("claims_map.md", "claims_map.csv", "claims_map_nearest.csv", "claims_map.png", "claims_map.pdf",
            "claims_map_tradeoff.png", "claims_map_tradeoff.pdf")
-# The trade-off figure: claim 4's measure (coverage time) across, each of these claims' measures (safety) up.
-TRADEOFF = ("2", "5")
+# The trade-off figure's panels, (claim across, claim up): coverage time (4) and travel (7) against safety (2, 5).
+TRADEOFF = (("4", "2"), ("4", "5"), ("7", "2"))
 
 
 @dataclass(frozen=True)
@@ -181,13 +181,13 @@ def figure(summaries: list[ClaimSummary], labels: dict[str, str]):
     return fig
 
 
-def tradeoff(points: list[PointClaims], claim: str) -> list[tuple[str, str, float, float, bool]]:
-    """(source, point, claim 4's worst |Δ| %, `claim`'s worst measure, both inside their ranges) for every
-    point that has both: where the points lie against the box in which both claims hold."""
-    delta, other = MEASURES["4"], MEASURES[claim]
-    return [(p.source, p.point, p.worst["4"], p.worst[claim],
-             delta.outside(p.worst["4"]) == 0 and other.outside(p.worst[claim]) == 0)
-            for p in points if p.worst.get("4") is not None and p.worst.get(claim) is not None]
+def tradeoff(points: list[PointClaims], across: str, up: str) -> list[tuple[str, str, float, float, bool]]:
+    """(source, point, claim `across`'s worst measure, claim `up`'s, both inside their ranges) for every point
+    that has both: where the points lie against the box in which both claims hold."""
+    x, y = MEASURES[across], MEASURES[up]
+    return [(p.source, p.point, p.worst[across], p.worst[up],
+             x.outside(p.worst[across]) == 0 and y.outside(p.worst[up]) == 0)
+            for p in points if p.worst.get(across) is not None and p.worst.get(up) is not None]
 
 
 def tradeoff_figure(points: list[PointClaims], labels: dict[str, str]):
@@ -197,19 +197,20 @@ def tradeoff_figure(points: list[PointClaims], labels: dict[str, str]):
     import matplotlib.pyplot as plt
 
     sources = list(dict.fromkeys(p.source for p in points))
-    fig, axes = plt.subplots(1, len(TRADEOFF), figsize=(9.0, 4.0), squeeze=False)
-    for ax, claim in zip(axes[0], TRADEOFF):
-        m = MEASURES[claim]
-        ax.axvspan(0.0, MEASURES["4"].hi, color="0.92", zorder=0)
-        ax.axhspan(m.lo, m.hi, color="#cde5c4", alpha=0.6, zorder=0)
+    fig, axes = plt.subplots(1, len(TRADEOFF), figsize=(4.5 * len(TRADEOFF), 4.0), squeeze=False)
+    for ax, (across, up) in zip(axes[0], TRADEOFF):
+        mx, my = MEASURES[across], MEASURES[up]
+        ax.axvspan(mx.lo or 0.0, mx.hi, color="0.92", zorder=0)
+        ax.axhspan(my.lo, my.hi, color="#cde5c4", alpha=0.6, zorder=0)
         for k, source in enumerate(sources):
-            xy = [(x, y, both) for src, _, x, y, both in tradeoff(points, claim) if src == source]
+            xy = [(x, y, both) for src, _, x, y, both in tradeoff(points, across, up) if src == source]
             ax.scatter([x for x, _, _ in xy], [y for _, y, _ in xy], s=[40 if b else 14 for _, _, b in xy],
                        marker="os^D"[k % 4], alpha=0.8, label=labels.get(source, source), zorder=2)
         ax.set_yscale("log")
-        ax.set_xlabel("claim 4: " + MEASURES["4"].what + f" (needs {MEASURES['4'].needed})", fontsize=8)
-        ax.set_ylabel(f"claim {claim}: {m.what}\n(needs {m.needed})", fontsize=8)
-        ax.set_title(f"each point's worst checks:\nclaims 4 and {claim} both hold where the bands cross", fontsize=8)
+        ax.set_xlabel(f"claim {across}: {mx.what} (needs {mx.needed})", fontsize=8)
+        ax.set_ylabel(f"claim {up}: {my.what}\n(needs {my.needed})", fontsize=8)
+        ax.set_title(f"each point's worst checks:\nclaims {across} and {up} both hold where the bands cross",
+                     fontsize=8)
         ax.tick_params(labelsize=7)
     axes[0, 0].legend(fontsize=6, loc="best")
     fig.tight_layout()
