@@ -19,7 +19,9 @@ import pytest
 from space_ti.errors import SpaceError
 from space_ti.sweep.preset import expand, load_preset, parse_where, run_key
 
-MAPS = Path(__file__).resolve().parents[2] / "shared" / "maps"
+MAPS = Path(os.environ.get("SPACE_TI_MAPS") or Path(__file__).resolve().parents[2] / "shared" / "maps")
+# The paper presets name real maps; their tests skip on a machine without them, as the README says.
+needs_real_maps = pytest.mark.skipif(not MAPS.is_dir(), reason=f"real maps not found at {MAPS} (set SPACE_TI_MAPS)")
 METRICS = ("t_cov", "censored", "ticks", "coverage", "contact_rate", "wall_contact_rate", "contacts", "wall_contacts",
            "path_length", "path_per_area")
 
@@ -243,6 +245,7 @@ def test_a_reading_is_its_own_method_with_its_own_key_and_config(tmp_path):
     assert tasks["lane+frontier"].state_key == tasks["lane+space"].state_key
 
 
+@needs_real_maps
 def test_methods_option_replaces_the_presets_methods(tmp_path):
     from argparse import Namespace
 
@@ -259,6 +262,7 @@ def test_methods_option_replaces_the_presets_methods(tmp_path):
         selected_preset("smoke", Namespace(quick=False, config=None, methods="space,space"))
 
 
+@needs_real_maps
 def test_readings_presets_take_the_maps_of_the_paper_presets():
     for paper, readings in (("paper-houseexpo", "readings-houseexpo"), ("paper-kth", "readings-kth")):
         p, r = load_preset(paper), load_preset(readings)
@@ -310,7 +314,7 @@ def test_model_fingerprint_covers_map_processing_and_configuration():
     assert not {"space_ti/cli.py", "space_ti/io.py", "space_ti/reference.py"} & names
 
 
-@pytest.mark.skipif(not MAPS.is_dir(), reason=f"real maps not found at {MAPS}")
+@needs_real_maps
 def test_paper_presets_select_the_declared_maps():
     he, kth = load_preset("paper-houseexpo"), load_preset("paper-kth")
     assert len(he.maps) == 16 and len(kth.maps) == 8
@@ -325,6 +329,7 @@ def test_paper_presets_select_the_declared_maps():
     assert len(load_preset("paper-houseexpo", all_maps=True).map_globs) == 2
 
 
+@needs_real_maps
 def test_the_bench_sample_takes_each_n_and_method_once_and_every_map_as_often():
     from collections import Counter
 
