@@ -191,8 +191,9 @@ def test_the_trade_off_puts_a_point_in_the_box_only_where_both_claims_hold():
     ("sensitivity", ["--bound", "d_n=0.3:0.7", "--bound", "rab_range=0.65:1.5"],
      "d_n up to 0.7 m exceeds rab_range down to 0.65 m"),
     ("calibrate", ["--params", "w_n,bogus"], "'bogus' is not a parameter of the box"),
-    ("calibrate", ["--claims", "7"], "--claims is a target of --target claims"),
+    ("calibrate", ["--claims", "7"], "--claims goes with --target claims"),
     ("calibrate", ["--target", "claims", "--claims", "1,8"], "unknown claim 8 (the claims are 1, 2, 3, 4, 5, 6, 7)"),
+    ("calibrate", ["--target", "claims", "--claims", "8,"], "claim list '8,' has an empty entry"),
     ("calibrate", ["--target", "claims", "--claims", "7,7"], "claim list '7,7' names a claim twice"),
 ])
 def test_bad_bounds_are_one_line_errors(tmp_path, command, args, match):
@@ -312,6 +313,14 @@ def test_a_claims_search_writes_its_best_point_into_its_folder_and_starts_from_g
     one_line_error(cli(*table1, cwd=tmp_path), "holds a calibration with another box, sample, seed, target")
     one_line_error(cli(*args, "--claims", "7", cwd=tmp_path), "holds a calibration with another box, sample, seed, "
                    "target, claims")
+    res = cli(*args, "--claims", "7,6,5,4,3,2,1", cwd=tmp_path)
+    assert res.returncode == 0 and "2 of 2 trials already stored" in res.stdout, "all seven listed is the plain search"
+    res = cli(*args[:-5], "--trials", "1", "--claims", "7", "-o", "s7", "--workers", "1", "--quiet", cwd=tmp_path)
+    assert res.returncode == 0, res.stderr
+    assert f"trial 0 (the defaults): loss {MISS_CAP ** 2:.4f} (claim 7 miss, RMS " in res.stdout, res.stdout
+    text = (tmp_path / "s7" / "best.toml").read_text()
+    assert "# space-ti calibrate --target claims --claims 7: the set of" in text, text
+    assert "# claim 7 hold on the training maps; use it with --config" in text, text
     write_calibrated(tmp_path / "far.toml", {"w_n": 9.0}, [])
     far = [a if a != "near.toml" else "far.toml" for a in args[:-5]] + ["-o", "other"]
     one_line_error(cli(*far, cwd=tmp_path),

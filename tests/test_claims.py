@@ -203,11 +203,11 @@ def test_a_miss_over_some_claims_is_their_mean_and_keeps_every_claims_verdict():
     ln2 = math.log(2.0)
     assert claim_ids("4,2") == ("2", "4")
     some = claims_miss(claims, claim_ids("4,2"))
-    assert some.value == pytest.approx((4 + 1) * ln2 ** 2 / 2) and some.name == "miss of claims 2, 4"
+    assert some.value == pytest.approx((4 + 1) * ln2 ** 2 / 2) and some.name == "claims 2, 4 miss"
     one = claims_miss(claims, ("7",))
-    assert one.value == 0.0 and one.name == "miss of claim 7"
+    assert one.value == 0.0 and one.name == "claim 7 miss"
     every = claims_miss(claims)
     assert every.value == pytest.approx(5 * ln2 ** 2 / 7) and every.name == "claims miss"
     assert one.misses == some.misses == every.misses and one.holds == every.holds
     assert one.holding == ["1", "3", "5", "6", "7"]
-    assert some.text().startswith("miss of claims 2, 4 1.201 (RMS 1.096; per claim (1) 0.00, (2) 1.39")
+    assert some.text().startswith("claims 2, 4 miss 1.201 (RMS 1.096; per claim (1) 0.00, (2) 1.39")

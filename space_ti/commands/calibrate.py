@@ -50,15 +50,17 @@ def main(args) -> int:
     from space_ti.paths import maps_dir, paper_table
     from space_ti.sweep import bounds
     from space_ti.sweep.calibrate import Calibration, start_point, summary_comments, write_calibrated
-    from space_ti.sweep.claims import claim_ids
+    from space_ti.sweep.claims import ALL_CLAIMS, claim_ids
     from space_ti.sweep.points import Planner
     from space_ti.sweep.runner import default_workers
     from space_ti.sweep.table1 import read_paper
 
     if args.claims is not None and args.target != "claims":
-        raise SpaceError("--claims is a target of --target claims")
+        raise SpaceError("--claims goes with --target claims")
     claims = None if args.claims is None else claim_ids(args.claims)
-    kind = "-claims" if args.target == "claims" else ""
+    if claims == ALL_CLAIMS:   # all seven listed is the plain search, and resumes it
+        claims = None
+    kind = ("-claims" if args.target == "claims" else "") + ("" if claims is None else "-" + "-".join(claims))
     out_name = args.out or "calibrate" + kind + ("-quick" if args.quick else "")
     in_out = args.config_out is None and args.target == "claims"   # written into the output folder, made below
     config_out = None if in_out else check_output(args.config_out or str(DEFAULT_OUT), (".toml",),

@@ -188,7 +188,7 @@ class Calibration:
                 trial.set_user_attr("rms_log_ratio", ev.loss.rms)
                 trial.set_user_attr("cells", len(ev.loss.terms))
             if ev.claims is not None:
-                trial.set_user_attr("claims_miss", ev.claims.value)
+                trial.set_user_attr("claims_miss", ev.claims.value)   # over the claims of --claims, if given
                 trial.set_user_attr("claims_holding", ev.claims.holding)
                 trial.set_user_attr("claim_misses", ev.claims.misses)
             value = ev.value(self.target)
@@ -262,7 +262,7 @@ def _claims_words(claims: tuple[str, ...] | None) -> tuple[str, str]:
     if claims is None:
         return "the seven claims", "its seven claims hold together"
     if len(claims) == 1:
-        return f"claim {claims[0]}", f"claim {claims[0]} holds"
+        return f"claim {claims[0]}", f"claim {claims[0]} hold"
     listed = ", ".join(claims)
     return f"claims {listed}", f"claims {listed} hold together"
 

@@ -286,6 +286,9 @@ MEASURES = {
 }
 
 
+ALL_CLAIMS = tuple(TEXTS)
+
+
 @dataclass(frozen=True)
 class ClaimsMiss:
     """How far a point's claims are from holding together: the mean over the claims `over` (by default all
@@ -296,7 +299,7 @@ class ClaimsMiss:
     value: float
     misses: dict[str, float]
     holds: dict[str, bool | None]
-    over: tuple[str, ...] = tuple(TEXTS)
+    over: tuple[str, ...] = ALL_CLAIMS
 
     @property
     def rms(self) -> float:
@@ -308,10 +311,10 @@ class ClaimsMiss:
 
     @property
     def name(self) -> str:
-        """'claims miss' over all seven claims, else which claims it is the miss of."""
-        if self.over == tuple(TEXTS):
+        """'claims miss' over all seven claims, else which claims it is the miss of ('claim 7 miss')."""
+        if self.over == ALL_CLAIMS:
             return "claims miss"
-        return ("miss of claims " if len(self.over) > 1 else "miss of claim ") + ", ".join(self.over)
+        return ("claims " if len(self.over) > 1 else "claim ") + ", ".join(self.over) + " miss"
 
     def text(self) -> str:
         return (f"{self.name} {self.value:.3f} (RMS {self.rms:.3f}; per claim "
@@ -325,9 +328,11 @@ def claim_ids(text: str) -> tuple[str, ...]:
     """The claims of a comma-separated list ('1,7'), in the claims' order; an unknown or repeated one is an
     error naming it."""
     ids = [t.strip() for t in text.split(",")]
+    if "" in ids:
+        raise SpaceError(f"claim list {text!r} has an empty entry")
     unknown = [i for i in ids if i not in TEXTS]
     if unknown:
-        raise SpaceError(f"unknown claim {', '.join(unknown) or repr(text)} (the claims are {', '.join(TEXTS)})")
+        raise SpaceError(f"unknown claim {', '.join(unknown)} (the claims are {', '.join(TEXTS)})")
     if len(set(ids)) != len(ids):
         raise SpaceError(f"claim list {text!r} names a claim twice")
     return tuple(i for i in TEXTS if i in ids)

@@ -10,8 +10,8 @@ points: how far the box is from a claim that holds nowhere. "Breaks along" compa
 the share of points where the claim holds among those in the upper half of the parameter's range with the
 share in the lower half: a difference near -1 says the claim holds at low values only, near
 +1 at high values only, near 0 that this parameter does not decide it. A second figure sets each point's
-worst coverage-time check (claim 4) and its worst path spread (claim 7) against its worst safety checks
-(claims 2 and 5): the trade-offs that decide whether the claims can hold together.
+worst coverage-time check (claim 4) against its worst safety checks (claims 2 and 5), and its worst path
+spread (claim 7) against claim 2's: the trade-offs that decide whether the claims can hold together.
 """
 
 from __future__ import annotations
@@ -29,7 +29,8 @@ from space_ti.sweep.report import build
 ROLES = ("morris", "trial")
 OUTPUTS = ("claims_map.md", "claims_map.csv", "claims_map_nearest.csv", "claims_map.png", "claims_map.pdf",
            "claims_map_tradeoff.png", "claims_map_tradeoff.pdf")
-# The trade-off figure's panels, (claim across, claim up): coverage time (4) and travel (7) against safety (2, 5).
+# The trade-off figure's panels, (claim across, claim up): coverage time (4) against safety (2, 5), travel (7)
+# against claim 2's gain.
 TRADEOFF = (("4", "2"), ("4", "5"), ("7", "2"))
 
 
