@@ -25,7 +25,7 @@ from space_ti.methods import REGISTRY
 from space_ti.scenes import Scene, make_plan
 from space_ti.simulation import Simulation
 
-MAPS = Path(os.environ.get("SPACE_TI_MAPS", Path(__file__).resolve().parents[2] / "shared" / "maps"))
+MAPS = Path(os.environ.get("SPACE_TI_MAPS") or Path(__file__).resolve().parents[2] / "shared" / "maps")
 FLOORS = {
     "kth": ("kth/osu_gazebo_worlds/0510030937_A_40_1_106.world", 0.5),
     "houseexpo": ("houseexpo/0004d52d1aeeb8ae6de39d6bd993e992.json", 1.0),

@@ -25,7 +25,7 @@ runtime.init()
 from space_ti.kernels.frontier import frontier_bfs  # noqa: E402
 from space_ti.kernels.state import C, D_H, D_W  # noqa: E402
 
-MAPS = Path(os.environ.get("SPACE_TI_MAPS", Path(__file__).resolve().parents[2] / "shared" / "maps"))
+MAPS = Path(os.environ.get("SPACE_TI_MAPS") or Path(__file__).resolve().parents[2] / "shared" / "maps")
 FLOORS = {
     "houseexpo": ("houseexpo/0a1b29dba355df2ab02630133187bfab.json", 1.0),
     "kth": ("kth/osu_gazebo_worlds/50010539.world", 0.5),

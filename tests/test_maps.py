@@ -19,7 +19,7 @@ from space_ti.maps import (cspace_mask, describe, load_map, place_robots, proced
                            render_map_image, start_point)
 from space_ti.maps import readers
 
-MAPS = Path(os.environ.get("SPACE_TI_MAPS", Path(__file__).resolve().parents[2] / "shared" / "maps"))
+MAPS = Path(os.environ.get("SPACE_TI_MAPS") or Path(__file__).resolve().parents[2] / "shared" / "maps")
 
 
 def real(rel: str) -> Path:

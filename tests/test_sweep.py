@@ -258,6 +258,13 @@ def test_methods_option_replaces_the_presets_methods(tmp_path):
     tasks = expand(preset, MAPS, parse_where(["N=16", "seed=1"]))
     assert {t.method for t in tasks} == {"alloc+frontier", "lane+frontier"}
     assert {t.config["alloc_base"] for t in tasks if t.method == "alloc+frontier"} == {"frontier"}
+
+
+def test_a_method_listed_twice_is_an_error():
+    from argparse import Namespace
+
+    from space_ti.commands.sweep import selected_preset
+
     with pytest.raises(SpaceError, match="listed twice"):
         selected_preset("smoke", Namespace(quick=False, config=None, methods="space,space"))
 
