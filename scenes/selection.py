@@ -1,4 +1,5 @@
-"""The rules that chose the maps of the paper presets (paper-houseexpo.toml, paper-kth.toml), as code.
+"""The rules that chose the maps of the paper presets (paper-houseexpo.toml, paper-kth.toml) and of
+largest-houseexpo.toml, as code.
 
 Map loading decides what passes a rule (door carving changes the reachable fraction), so whenever it
 changes, rerun `python -m space_ti.scenes.selection --maps-dir ../shared/maps` and compare with the
@@ -59,6 +60,11 @@ def evenly_ranked(candidates: list[Measured], k: int) -> list[Measured]:
     return [ranked[i] for i in np.round(np.linspace(0, len(ranked) - 1, k)).astype(int)] if ranked else []
 
 
+def largest(candidates: list[Measured], k: int) -> list[Measured]:
+    """The k candidates of largest reachable area, smallest first."""
+    return sorted(candidates, key=lambda m: (m.reachable_m2, m.spec))[-k:] if k > 0 else []
+
+
 def min_home_m2(cfg: SimConfig = SimConfig()) -> float:
     """Three times the footprint of 256 robots, (2r + clearance)^2 each: the largest swarm starts on no more
     than a third of the floor."""
@@ -81,16 +87,17 @@ def select(maps_dir: Path) -> dict[str, tuple[list[Measured], list[Measured]]]:
     homes = houseexpo_candidates(measure(maps_dir, ("houseexpo/*.json", "houseexpo/*.yaml")))
     floors = kth_candidates(measure(maps_dir, ("kth/osu_gazebo_worlds/*.world",), KTH_SCALE))
     return {"paper-houseexpo": (homes, evenly_ranked(homes, HOUSEEXPO_MAPS)),
+            "largest-houseexpo": (homes, largest(homes, HOUSEEXPO_MAPS)),
             "paper-kth": (floors, evenly_ranked(floors, KTH_MAPS))}
 
 
 def main(argv: list[str] | None = None) -> int:
-    from space_ti.sweep.preset import DEFAULT_MAPS_DIR
+    from space_ti.paths import maps_dir
 
     ap = argparse.ArgumentParser(prog="python -m space_ti.scenes.selection", description=__doc__.split("\n")[0])
-    ap.add_argument("--maps-dir", type=Path, default=DEFAULT_MAPS_DIR)
+    ap.add_argument("--maps-dir", type=Path, help="default $SPACE_TI_MAPS, else ../shared/maps")
     args = ap.parse_args(argv)
-    for name, (passing, chosen) in select(args.maps_dir).items():
+    for name, (passing, chosen) in select(maps_dir(args.maps_dir)).items():
         print(f"{name}: {len(passing)} maps pass, chosen:")
         for m in chosen:
             print(f'    "{m.spec}",  # {m.width_m:.1f} x {m.height_m:.1f} m, {m.reachable_m2:.0f} m^2 reachable')

@@ -15,10 +15,11 @@ from pathlib import Path
 
 import numpy as np
 
-# Modules of the packages below that only present, store or time results, or check the model against a
-# reference: they cannot change a run. Everything else in those packages is fingerprinted, so a new module
+# Modules of the packages below that only present, store or time results, check the model against a
+# reference or print which maps a preset's rule picks (scenes/selection.py; the preset files are what runs
+# read): they cannot change a run. Everything else in those packages is fingerprinted, so a new module
 # counts by default.
-_PRESENTATION = {"cli.py", "io.py", "paths.py", "presets.py", "reference.py", "provenance.py"}
+_PRESENTATION = {"cli.py", "io.py", "paths.py", "presets.py", "reference.py", "provenance.py", "selection.py"}
 
 
 def _model_files() -> list[Path]:

@@ -171,6 +171,8 @@ if importlib.util.find_spec("space_ti.commands.sweep") is not None:
                       ["t.csv", "not the paper's Table I"], {"t.csv": "a,b\n1,2\n"}, out="rep"))
     CASES.append(Case("reproduce-maps-missing", ["reproduce", "--quick", "--maps-dir", "{d}/maps", "-o", "{d}/rep"],
                       ["houseexpo/", "not found under"], out="rep"))
+    CASES.append(Case("reproduce-homes-unknown", ["reproduce", "--homes", "no-such-homes", "-o", "{d}/rep"],
+                      ["no-such-homes", "unknown preset"], out="rep"))
     CASES.append(Case("methods-unknown", ["sweep", "smoke", "--methods", "space,teleport", "--db", "{d}/out.sqlite"],
                       ["teleport", "not available"], out="out.sqlite"))
 

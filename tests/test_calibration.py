@@ -90,6 +90,13 @@ def test_the_loss_of_a_hand_built_database(tmp_path):
     assert len(result.terms) == len(expected) == 11, [(t[0].what, t[0].robots) for t in result.terms]
     assert result.value == pytest.approx(sum(e * e for e in expected) / len(expected), rel=1e-12)
     assert result.rms == pytest.approx(math.sqrt(result.value))
+    from space_ti.sweep.table1 import bias_bound, rate_bias
+
+    congested = expected[:5]  # the rate cells at N >= 64; N = 16's rates do not count
+    assert rate_bias(result.terms) == {"HouseExpo": (pytest.approx(sum(congested) / 5, rel=1e-12), 5)}
+    bound = bias_bound(result.terms)
+    assert bound == pytest.approx(math.sqrt(5 * (sum(congested) / 5) ** 2 / 11), rel=1e-12)
+    assert bound <= result.rms, "a lower bound of the RMS log-ratio"
 
     undefined = [r for r in rows if not (r["method"] == "lane" and r["robots"] == 64)]
     undefined += [_row(99, "HouseExpo", 64, "lane", None, 300)]
@@ -115,6 +122,10 @@ def test_the_report_sets_table_one_beside_the_papers_with_the_calibrations_loss(
     text = (tmp_path / "rep" / "table1.md").read_text()
     assert "| 64 | 0.460 / 0.046 | 0.000 / 0.013 | -- | -- | 0.003 / 0.003 | 880 / 870 | +10% / +2% |" in text
     assert f"RMS log-ratio **{expected.rms:.2f}** over 5 cells" in text
+    factor = math.exp((math.log(0.46 / 0.046) + math.log(0.0005 / 0.013) + math.log(0.003 / 0.003)) / 3)
+    assert doc["rate_bias"]["HouseExpo"]["factor"] == pytest.approx(factor) and doc["rate_bias"]["HouseExpo"]["cells"] == 3
+    assert f"contact rates at N >= 64 {factor:.3g} times the paper's as a geometric mean" in text
+    assert f"the datasets' rate factors alone keep it at or above {doc['bias_bound']:.2f}" in text
 
 
 def test_morris_effects_of_a_known_function():
@@ -179,6 +190,28 @@ def test_the_trade_off_puts_a_point_in_the_box_only_where_both_claims_hold():
         ("both", {"7": 0.04, "2": 5.0}), ("long paths", {"7": 0.09, "2": 5.0}), ("no gain", {"7": 0.02, "2": 1.2}))]
     assert tradeoff(travel, "7", "2") == [("db", "both", 0.04, 5.0, True), ("db", "long paths", 0.09, 5.0, False),
                                           ("db", "no gain", 0.02, 1.2, False)]
+
+
+def test_the_table_one_summary_finds_whether_the_datasets_rate_factors_come_within_2x_together():
+    from space_ti.sweep.claims_map import PointClaims, table1_summary
+
+    ln = math.log
+    points = [PointClaims("db", name, {}, {}, {}, t1) for name, t1 in (
+        ("homes high", {"rms": 1.5, "bound": 1.2, "bias": {"HouseExpo": ln(30.0), "KTH": ln(1.5)}}),
+        ("floors low", {"rms": 1.1, "bound": 0.9, "bias": {"HouseExpo": ln(1.2), "KTH": ln(0.1)}}),
+        ("near", {"rms": 0.9, "bound": 0.5, "bias": {"HouseExpo": ln(2.5), "KTH": ln(0.7)}}),
+        ("one dataset", {"rms": 0.4, "bound": 0.1, "bias": {"HouseExpo": ln(1.1)}}),
+        ("undefined", None))]
+    s, = table1_summary(points)
+    assert (s.points, s.within, s.nearest) == (4, 1, (0.4, "one dataset"))
+    assert s.bound == (0.5, "near"), "only points with both datasets' congested rates bound the RMS"
+    assert s.together == (pytest.approx(2.5), "near") and s.both_within == 0
+    assert s.factors == {"HouseExpo": (pytest.approx(1.2), pytest.approx(30.0)),
+                         "KTH": (pytest.approx(0.1), pytest.approx(1.5))}
+    inside = PointClaims("db", "inside", {}, {}, {}, {"rms": 0.6, "bound": 0.3,
+                                                       "bias": {"HouseExpo": ln(1.9), "KTH": ln(0.55)}})
+    s, = table1_summary(points + [inside])
+    assert s.both_within == 1 and s.together == (pytest.approx(1.9), "inside") and s.within == 2
 
 
 @pytest.mark.parametrize("command, args, match", [
@@ -257,6 +290,16 @@ def test_a_killed_calibration_resumes_with_its_stored_trials(tmp_path):
     assert all((tmp_path / "map" / name).is_file() for name in OUTPUTS)
     assert "runs.sqlite: 3 points\n" in (tmp_path / "map" / "claims_map.md").read_text(), \
         "the trials, not the test half"
+    from space_ti.sweep.claims_map import TABLE1_OUTPUTS
+
+    res = cli("claims-map", db, "--paper", "table1.csv", "-o", tmp_path / "map1", cwd=tmp_path)
+    assert res.returncode == 0, res.stderr
+    assert all((tmp_path / "map1" / name).is_file() for name in OUTPUTS + TABLE1_OUTPUTS)
+    assert "points within 2x on average; lowest RMS log-ratio " in res.stdout
+    assert "runs.sqlite: 3 points | " in (tmp_path / "map1" / "claims_map.md").read_text()
+    res = cli("claims-map", db, "--paper", "nope.csv", "-o", tmp_path / "map2", cwd=tmp_path)
+    one_line_error(res, "nope.csv: no such file")
+    assert not (tmp_path / "map2").exists()
     con = sqlite3.connect(db)
     with con:  # a killed trial asked again: the same parameters and runs under a second name
         con.execute("INSERT INTO points SELECT 'trial-0099', role, params FROM points WHERE point = 'trial-0001'")
@@ -356,6 +399,12 @@ def test_the_calibrated_file_is_used_by_run_sweep_and_reproduce(tmp_path, monkey
                  "--where", "map=procedural:1"]) == 0
     with Store(tmp_path / "rep" / "results.sqlite") as store:
         assert {json.loads(r["config"])["w_n"] for r in store.rows()} == {2.5}
+
+    (tmp_path / "homes.toml").write_text(TINY.replace('"procedural:1", "procedural:2"', '"procedural:3"'))
+    assert main(["reproduce", "--homes", str(tmp_path / "homes.toml"), "-o", str(tmp_path / "rep3"), "--workers", "1",
+                 "--quiet"]) == 0
+    with Store(tmp_path / "rep3" / "results.sqlite") as store:
+        assert {r["map_spec"] for r in store.rows()} == {"procedural:3"}, "--homes replaces the homes' preset"
 
 
 def test_a_parameter_file_in_scenes_is_not_a_sweep_preset():

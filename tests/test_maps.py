@@ -190,15 +190,29 @@ def test_real_kth_floor_behind_slits_regained():
     assert p.gap_doors_carved >= 1 and d["reachable_m2"] > 0.95 * d["free_m2"]
 
 
-def test_paper_presets_follow_their_selection_rule():
-    """The presets' map lists are what their rules choose from the maps as loading carves them today."""
-    from space_ti.scenes.selection import select
+def test_paper_presets_follow_their_selection_rule(capsys):
+    """The presets' map lists are what their rules choose from the maps as loading carves them today, as
+    `python -m space_ti.scenes.selection` prints them."""
+    import re
+
+    from space_ti.scenes.selection import main
     from space_ti.sweep.preset import load_preset
 
     real("kth/osu_gazebo_worlds/50010539.world")
-    for name, (passing, chosen) in select(MAPS).items():
-        assert list(load_preset(name).maps) == [m.spec for m in chosen], name
-        assert all(m.reachable_fraction >= 0.95 for m in passing)
+    assert main(["--maps-dir", str(MAPS)]) == 0
+    chosen: dict[str, list[str]] = {}
+    for line in capsys.readouterr().out.splitlines():
+        head = re.fullmatch(r"(\S+): (\d+) maps pass, chosen:", line)
+        if head:
+            name = head.group(1)
+            chosen[name] = []
+        elif line.startswith('    "'):
+            chosen[name].append(line.split('"')[1])
+    assert set(chosen) == {"paper-houseexpo", "largest-houseexpo", "paper-kth"}
+    for name, maps in chosen.items():
+        assert list(load_preset(name).maps) == maps, name
+    houseexpo = load_preset("paper-houseexpo").maps
+    assert chosen["largest-houseexpo"][-1] == houseexpo[-1], "the largest home is in both samples"
 
 
 def test_ros_orientation_and_unknown(tmp_path):

@@ -318,7 +318,7 @@ def test_model_fingerprint_covers_map_processing_and_configuration():
     for needed in ("space_ti/config.py", "space_ti/simulation.py", "space_ti/runtime.py", "maps/layout.py",
                    "maps/readers.py", "scenes/__init__.py", "kernels/step.py", "methods/alloc.py"):
         assert needed in names, needed
-    assert not {"space_ti/cli.py", "space_ti/io.py", "space_ti/reference.py"} & names
+    assert not {"space_ti/cli.py", "space_ti/io.py", "space_ti/reference.py", "scenes/selection.py"} & names
 
 
 @needs_real_maps

@@ -10,27 +10,37 @@ def register(sub) -> None:
     p = sub.add_parser("claims-map", help="share of Morris points / calibration trials where each claim holds")
     p.add_argument("databases", nargs="+", metavar="runs.sqlite",
                    help="the runs.sqlite of `space-ti sensitivity` or `space-ti calibrate` output folders")
+    p.add_argument("--paper", metavar="table1.csv",
+                   help="score each point against the paper's Table I too (default: paper/table1.csv beside the "
+                        "maps folder, if it is there)")
+    p.add_argument("--maps-dir", metavar="DIR",
+                   help="the maps folder the default --paper is found beside (default $SPACE_TI_MAPS, else "
+                        "../shared/maps)")
     p.add_argument("-o", "--out", metavar="DIR", default="claims-map", help="output folder (default claims-map/)")
     p.set_defaults(func=main)
 
 
 def main(args) -> int:
+    from space_ti.commands.report import paper_table_of
     from space_ti.commands.sensitivity import output_folder
     from space_ti.errors import SpaceError
-    from space_ti.sweep.claims_map import TRADEOFF, point_claims, summarise, tradeoff, write_outputs
+    from space_ti.sweep.claims_map import (TRADEOFF, point_claims, summarise, table1_summary, tradeoff,
+                                           write_outputs)
     from space_ti.sweep.report import counted
 
+    paper = paper_table_of(args.paper, args.maps_dir)
     points, labels = [], {}
     for db in args.databases:
         if not Path(db).is_file():
             raise SpaceError(f"{db}: no such results database")
-        found, incomplete = point_claims(db)
+        found, incomplete = point_claims(db, None if paper is None else paper[1])
         labels[str(db)] = f"{db}: {counted(len(found), 'point')}" + (
             f" ({counted(incomplete, 'point')} left out: not all runs stored and ok)" if incomplete else "")
         points += found
     out = output_folder(args.out)
     summaries = summarise(points)
-    paths = write_outputs(out, summaries, labels, points)
+    table1 = None if paper is None else table1_summary(points)
+    paths = write_outputs(out, summaries, labels, points, table1)
     for s in summaries:
         share = "--" if s.points == 0 else f"{100 * s.holds:.0f} %"
         near = "" if s.nearest is None else f"; nearest {s.nearest[0]:.3g} at {s.nearest[1]}"
@@ -38,5 +48,12 @@ def main(args) -> int:
     for across, up in TRADEOFF:
         both = [f"{point} ({source})" for source, point, _, _, inside in tradeoff(points, across, up) if inside]
         print(f"claim {across}'s and claim {up}'s measures both in range: at {', '.join(both) if both else 'no point'}")
-    print(f"table: {paths['claims_map.md']}  figures: {paths['claims_map.png']}, {paths['claims_map_tradeoff.png']}")
+    for t in table1 or ():
+        nearest = "" if t.nearest is None else f"; lowest RMS log-ratio {t.nearest[0]:.2f} at {t.nearest[1]}"
+        together = "" if t.together is None else (f"; at best the farther dataset's congested rates are "
+                                                  f"{t.together[0]:.3g}x off, at {t.together[1]}")
+        print(f"{t.source} against Table I ({paper[0]}): {t.within} of {t.points} points within 2x on average"
+              f"{nearest}{together}")
+    figures = ["claims_map.png", "claims_map_tradeoff.png"] + (["claims_map_table1.png"] if table1 is not None else [])
+    print(f"table: {paths['claims_map.md']}  figures: {', '.join(str(paths[f]) for f in figures)}")
     return 0

@@ -12,6 +12,9 @@ def register(sub) -> None:
     p = sub.add_parser("reproduce", help="sweep both paper presets and write Table I and Fig. 1")
     p.add_argument("-o", "--out", metavar="DIR",
                    help="folder for results.sqlite and the report (default reproduce/ or reproduce-quick/)")
+    p.add_argument("--homes", metavar="PRESET_OR_FILE",
+                   help="the homes' preset instead of paper-houseexpo (its 16 homes stratified by size), e.g. "
+                        "largest-houseexpo, the 16 largest")
     add_selection_args(p)
     p.set_defaults(func=main)
 
@@ -23,7 +26,8 @@ def main(args) -> int:
     from space_ti.sweep.preset import share_room
 
     paper = paper_table_of(None, args.maps_dir)  # a broken Table I fails before anything is made
-    planned = [planned_preset(name, args) for name in PAPER_PRESETS]  # so does a missing map
+    names = PAPER_PRESETS if args.homes is None else (args.homes, *PAPER_PRESETS[1:])
+    planned = [planned_preset(name, args) for name in names]  # so does a missing map or an unknown preset
     # One room for both presets: where their batches are of one size (--quick), the floors' states are
     # then the homes' and load from Taichi's cache what the homes compiled.
     share_room([t for _, tasks in planned for t in tasks])

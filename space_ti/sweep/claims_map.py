@@ -12,6 +12,12 @@ share in the lower half: a difference near -1 says the claim holds at low values
 +1 at high values only, near 0 that this parameter does not decide it. A second figure sets each point's
 worst coverage-time check (claim 4) against its worst safety checks (claims 2 and 5), and its worst path
 spread (claim 7) against claim 2's: the trade-offs that decide whether the claims can hold together.
+
+Given the paper's Table I, each point is also scored against it as the calibration scores a trial (RMS
+log-ratio over the cells its sample has), with each dataset's rate factor (`table1.rate_bias`: the geometric
+mean over the congested contact-rate cells of simulated over paper) and the least RMS those factors allow
+(`table1.bias_bound`): the third figure sets the two datasets' factors against each other, with the square
+where both are within 2x.
 """
 
 from __future__ import annotations
@@ -20,11 +26,13 @@ import math
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from space_ti.errors import SpaceError
 from space_ti.io import atomic_path, save_figure, write_csv
 from space_ti.sweep.bounds import BOUNDS
 from space_ti.sweep.claims import MEASURES, TEXTS, check_claims
 from space_ti.sweep.points import point_rows, stored_points
 from space_ti.sweep.report import build
+from space_ti.sweep.table1 import bias_bound, loss, rate_bias
 
 ROLES = ("morris", "trial")
 OUTPUTS = ("claims_map.md", "claims_map.csv", "claims_map_nearest.csv", "claims_map.png", "claims_map.pdf",
@@ -32,6 +40,8 @@ OUTPUTS = ("claims_map.md", "claims_map.csv", "claims_map_nearest.csv", "claims_
 # The trade-off figure's panels, (claim across, claim up): coverage time (4) against safety (2, 5), travel (7)
 # against claim 2's gain.
 TRADEOFF = (("4", "2"), ("4", "5"), ("7", "2"))
+TABLE1_OUTPUTS = ("claims_map_table1.csv", "claims_map_table1.png", "claims_map_table1.pdf")
+WITHIN = math.log(2.0)
 
 
 @dataclass(frozen=True)
@@ -41,11 +51,23 @@ class PointClaims:
     params: dict[str, float]
     holds: dict[str, bool | None]    # claim id -> holds
     worst: dict[str, float | None] = field(default_factory=dict)   # claim id -> its measure's worst check
+    table1: dict | None = None   # against the paper's Table I: {"rms", "bound", "bias": {dataset: mean log-ratio}}
 
 
-def point_claims(db: str | Path) -> tuple[list[PointClaims], int]:
+def table1_score(rows: list[dict], paper: list) -> dict | None:
+    """A point's Table I score, or None where a cell is undefined (a calibration trial there fails)."""
+    try:
+        result = loss(rows, paper)
+    except SpaceError:
+        return None
+    return {"rms": result.rms, "bound": bias_bound(result.terms),
+            "bias": {ds: m for ds, (m, _) in rate_bias(result.terms).items()}}
+
+
+def point_claims(db: str | Path, paper: list | None = None) -> tuple[list[PointClaims], int]:
     """The complete points of a database, each configuration once (a calibration trial killed while running
-    is asked again as a new trial with the same parameters and runs), and how many points are not complete."""
+    is asked again as a new trial with the same parameters and runs), and how many points are not complete;
+    with `paper` (Table I's cells), each point's Table I score too."""
     latest = {tuple(sorted(params.items())): (name, params) for name, _, params in stored_points(db, ROLES)}
     points = sorted(latest.values(), key=lambda point: point[0])
     runs = point_rows(db, [name for name, _ in points], complete=True)
@@ -57,7 +79,8 @@ def point_claims(db: str | Path) -> tuple[list[PointClaims], int]:
             continue
         claims = check_claims(build(rows))
         out.append(PointClaims(str(db), name, params, {c.id: c.holds for c in claims},
-                               {c.id: MEASURES[c.id].worst(c) for c in claims}))
+                               {c.id: MEASURES[c.id].worst(c) for c in claims},
+                               None if paper is None else table1_score(rows, paper)))
     return out, incomplete
 
 
@@ -109,6 +132,96 @@ def summarise(points: list[PointClaims]) -> list[ClaimSummary]:
             out.append(ClaimSummary(source, cid, len(decided), _share([p.holds[cid] for p in decided]), along,
                                     halves, nearest, worst_range))
     return out
+
+
+@dataclass(frozen=True)
+class Table1Summary:
+    source: str
+    points: int                                  # points with a Table I score
+    within: int                                  # of them, with an RMS log-ratio of at most ln 2
+    nearest: tuple[float, str] | None            # the lowest RMS log-ratio and its point
+    bound: tuple[float, str] | None              # the lowest bound the rate factors allow, and its point
+    factors: dict[str, tuple[float, float]]      # dataset -> its rate factor's lowest and highest
+    together: tuple[float, str] | None           # the least over points of the farthest dataset factor, its point
+    both_within: int                             # points where every dataset's rate factor is within 2x
+
+
+def _farthest(bias: dict[str, float]) -> float:
+    return max(abs(m) for m in bias.values())
+
+
+def table1_summary(points: list[PointClaims]) -> list[Table1Summary]:
+    """Per database: how near its points came to Table I, and whether the datasets' rate factors can come
+    within 2x together (a point where one dataset lacks the congested cells does not count for that)."""
+    out = []
+    for source in dict.fromkeys(p.source for p in points):
+        scored = [p for p in points if p.source == source and p.table1 is not None]
+        datasets = sorted({ds for p in scored for ds in p.table1["bias"]})
+        full = [p for p in scored if datasets and set(p.table1["bias"]) == set(datasets)]
+        factors = {ds: (math.exp(min(p.table1["bias"][ds] for p in full)),
+                        math.exp(max(p.table1["bias"][ds] for p in full))) for ds in datasets if full}
+        together = min(((math.exp(_farthest(p.table1["bias"])), p.point) for p in full), default=None)
+        out.append(Table1Summary(
+            source, len(scored), sum(p.table1["rms"] <= WITHIN for p in scored),
+            min(((p.table1["rms"], p.point) for p in scored), default=None),
+            min(((p.table1["bound"], p.point) for p in full), default=None), factors, together,
+            sum(_farthest(p.table1["bias"]) <= WITHIN for p in full)))
+    return out
+
+
+def table1_markdown(summaries: list[Table1Summary], labels: dict[str, str]) -> str:
+    def at(pair, fmt):
+        return "--" if pair is None else f"{pair[0]:{fmt}} at {pair[1]}"
+
+    lines = ["# Where Table I's cells come within 2x", "",
+             "| points | RMS log-ratio <= ln 2 | lowest RMS log-ratio | lowest bound from the rate factors | "
+             "rate factor, lowest to highest | farthest dataset's rate factor, at best | both factors within 2x |",
+             "|---|---:|---|---|---|---|---:|"]
+    for s in summaries:
+        span = "; ".join(f"{ds} {lo:.3g} to {hi:.3g}" for ds, (lo, hi) in s.factors.items()) or "--"
+        together = "--" if s.together is None else f"{s.together[0]:.3g}x off at {s.together[1]}"
+        lines.append(f"| {labels[s.source]} | {s.within} of {s.points} | {at(s.nearest, '.2f')} | "
+                     f"{at(s.bound, '.2f')} | {span} | {together} | {s.both_within} |")
+    lines += ["", "Each point scored as the calibration scores a trial: the RMS log-ratio over the Table I cells of "
+              "its sample (ln 2 = 0.69 is 'within 2x on average'). A dataset's rate factor is the geometric mean, "
+              "over its contact-rate cells at the congested sizes, of simulated over paper; the mean square of a "
+              "set of numbers is at least its mean's square, so those factors alone keep the RMS at or above the "
+              "bound, whatever the other cells do. Farthest factor, at best: over the points with both datasets, "
+              "the least of the larger of the two factors' distances from 1 (as a factor).", ""]
+    return "\n".join(lines)
+
+
+def table1_figure(points: list[PointClaims], labels: dict[str, str]):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(5.2, 4.6))
+    scored = [p for p in points if p.table1 is not None and len(p.table1["bias"]) == 2]
+    datasets = sorted({ds for p in scored for ds in p.table1["bias"]})
+    if len(datasets) != 2:
+        ax.text(0.5, 0.5, "no point has the congested rates of two datasets", ha="center", va="center",
+                transform=ax.transAxes, fontsize=8)
+        ax.set_axis_off()
+        return fig
+    across, up = datasets[1], datasets[0]
+    ax.add_patch(plt.Rectangle((0.5, 0.5), 1.5, 1.5, color="#cde5c4", alpha=0.7, zorder=0))
+    for k, source in enumerate(dict.fromkeys(p.source for p in scored)):
+        mine = [p for p in scored if p.source == source]
+        ax.scatter([math.exp(p.table1["bias"][across]) for p in mine], [math.exp(p.table1["bias"][up]) for p in mine],
+                   s=16, marker="os^D"[k % 4], alpha=0.8, label=labels.get(source, source), zorder=2)
+    ax.set_xscale("log")
+    ax.set_yscale("log")
+    ax.axhline(1.0, color="0.5", lw=0.6)
+    ax.axvline(1.0, color="0.5", lw=0.6)
+    ax.set_xlabel(f"{across}: congested contact rates over the paper's (geometric mean)", fontsize=8)
+    ax.set_ylabel(f"{up}: congested contact rates over the paper's", fontsize=8)
+    ax.set_title("each point's rate factors; both within 2x in the green square", fontsize=8)
+    ax.tick_params(labelsize=7)
+    ax.legend(fontsize=6, loc="best")
+    fig.tight_layout()
+    return fig
 
 
 def _nearest(s: ClaimSummary) -> str:
@@ -219,10 +332,13 @@ def tradeoff_figure(points: list[PointClaims], labels: dict[str, str]):
 
 
 def write_outputs(out_dir: Path, summaries: list[ClaimSummary], labels: dict[str, str],
-                  points: list[PointClaims]) -> dict[str, Path]:
-    paths = {name: out_dir / name for name in OUTPUTS}
+                  points: list[PointClaims], table1: list[Table1Summary] | None = None) -> dict[str, Path]:
+    """The claims map's files; with `table1` (`table1_summary` of the same points) its section of the table
+    and its own CSV and figure too."""
+    paths = {name: out_dir / name for name in OUTPUTS + (TABLE1_OUTPUTS if table1 is not None else ())}
+    text = markdown(summaries, labels) + ("" if table1 is None else "\n" + table1_markdown(table1, labels))
     with atomic_path(paths["claims_map.md"]) as tmp:
-        tmp.write_text(markdown(summaries, labels), encoding="utf-8")
+        tmp.write_text(text, encoding="utf-8")
     write_csv(paths["claims_map.csv"], [["source", "claim", "points_decided", "holds_share", "parameter",
                                          "upper_minus_lower"]]
               + [[s.source, s.claim, s.points, s.holds, k, v] for s in summaries for k, v in s.along.items()])
@@ -232,4 +348,12 @@ def write_outputs(out_dir: Path, summaries: list[ClaimSummary], labels: dict[str
                   *(s.nearest or ("", "")), *(s.worst_range or ("", ""))] for s in summaries])
     save_figure(figure(summaries, labels), paths["claims_map.png"], paths["claims_map.pdf"])
     save_figure(tradeoff_figure(points, labels), paths["claims_map_tradeoff.png"], paths["claims_map_tradeoff.pdf"])
+    if table1 is not None:
+        datasets = sorted({ds for p in points if p.table1 is not None for ds in p.table1["bias"]})
+        write_csv(paths["claims_map_table1.csv"], [["source", "point", "rms_log_ratio", "bias_bound",
+                                                    *(f"rate_factor_{ds}" for ds in datasets)]]
+                  + [[p.source, p.point, p.table1["rms"], p.table1["bound"],
+                      *(math.exp(p.table1["bias"][ds]) if ds in p.table1["bias"] else "" for ds in datasets)]
+                     for p in points if p.table1 is not None])
+        save_figure(table1_figure(points, labels), paths["claims_map_table1.png"], paths["claims_map_table1.pdf"])
     return paths

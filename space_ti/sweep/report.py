@@ -262,7 +262,10 @@ def _paper_lines(paper: dict) -> list[str]:
     for ds in dict.fromkeys(t["dataset"] for t in paper["terms"]):
         terms = [t for t in paper["terms"] if t["dataset"] == ds]
         rms = math.sqrt(sum(t["log_ratio"] ** 2 for t in terms) / len(terms))
-        lines += [f"{ds}, here / paper (RMS log-ratio {rms:.2f} over {counted(len(terms), 'cell')}):", "",
+        bias = paper["rate_bias"].get(ds)
+        factor = "" if bias is None else (f"; contact rates at N >= {paper['congested_n']} {bias['factor']:.3g} times "
+                                          f"the paper's as a geometric mean")
+        lines += [f"{ds}, here / paper (RMS log-ratio {rms:.2f} over {counted(len(terms), 'cell')}{factor}):", "",
                   "| " + " | ".join(head) + " |", "|" + "---:|" * len(head)]
         for n in sorted({t["N"] for t in terms}):
             cells = [str(n)]
@@ -274,7 +277,9 @@ def _paper_lines(paper: dict) -> list[str]:
         lines.append("")
     lines += [f"Both datasets: RMS log-ratio **{paper['rms_log_ratio']:.2f}** over {counted(paper['cells'], 'cell')} "
               f"(the calibration's loss, its square, {paper['loss']:.3f}; ln 2 = 0.69 is 'within 2x on average'); "
-              f"{paper['within_2x']} of {paper['cells']} cells within 2x. Rates below {paper['rate_floor']} count "
+              f"{paper['within_2x']} of {paper['cells']} cells within 2x"
+              + (f"; the datasets' rate factors alone keep it at or above {paper['bias_bound']:.2f}"
+                 if paper["rate_bias"] else "") + f". Rates below {paper['rate_floor']} count "
               f"as {paper['rate_floor']} (Table I prints 0.000); Δ enters as the ratio of mean coverage times "
               f"over all runs, so it can differ slightly from the paired Δ above. Source: {paper['source']}.", ""]
     return lines

@@ -22,6 +22,7 @@ from space_ti.sweep.stats import summarize
 
 RATE_FLOOR = 0.0005
 RATIO_N = 256        # the swarm size of the sensitivity's ratios and Δ: the most congested of Table I
+CONGESTED_N = 64     # from here up every contact rate of Table I is above the floor
 SMALL_N = 16
 PAPER_COLUMNS = ("dataset", "robots", *FIVE, "space_t_cov_ticks", "space_delta_t_cov_percent")
 
@@ -122,13 +123,35 @@ def loss(rows: list[dict], paper: list[Cell]) -> Loss:
     return Loss(sum(t[2] ** 2 for t in terms) / len(terms), terms)
 
 
+def rate_bias(terms: list[tuple[Cell, float, float]]) -> dict[str, tuple[float, int]]:
+    """{dataset: (mean log-ratio of its contact-rate cells at N >= CONGESTED_N, how many)}: the geometric-mean
+    factor by which a dataset's congested rates sit above (> 0) or below the paper's. Every method and size
+    moves with the shared parameters, so this factor is what a shared set must bring to 1 in both datasets at
+    once."""
+    out: dict[str, list[float]] = {}
+    for cell, _, lr in terms:
+        if cell.what in FIVE and cell.robots >= CONGESTED_N:
+            out.setdefault(cell.dataset, []).append(lr)
+    return {ds: (sum(v) / len(v), len(v)) for ds, v in out.items()}
+
+
+def bias_bound(terms: list[tuple[Cell, float, float]]) -> float:
+    """The least RMS log-ratio the datasets' rate biases alone allow: a set of numbers' mean square is at least
+    its mean's square, so each congested rate cell of a dataset with bias m adds at least m^2 to the sum,
+    whatever the spread about m and whatever the other cells do."""
+    return math.sqrt(sum(n * m * m for m, n in rate_bias(terms).values()) / len(terms)) if terms else math.nan
+
+
 def comparison(rows: list[dict], paper: list[Cell]) -> dict:
     """Table I beside the paper's, cell by cell, scored by the calibration's loss: what `space-ti report`
     prints, so a reproduction and a calibration trial are judged by the same numbers."""
     result = loss(rows, paper)
     within = sum(abs(t[2]) <= math.log(2.0) for t in result.terms)
     return {"loss": result.value, "rms_log_ratio": result.rms, "cells": len(result.terms), "within_2x": within,
-            "rate_floor": RATE_FLOOR,
+            "rate_floor": RATE_FLOOR, "congested_n": CONGESTED_N,
+            "rate_bias": {ds: {"mean_log_ratio": m, "factor": math.exp(m), "cells": n}
+                          for ds, (m, n) in rate_bias(result.terms).items()},
+            "bias_bound": bias_bound(result.terms),
             "terms": [{"dataset": c.dataset, "N": c.robots, "what": c.what, "paper": c.value, "here": here,
                        "log_ratio": lr} for c, here, lr in result.terms]}
 
