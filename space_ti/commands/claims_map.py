@@ -7,15 +7,12 @@ from pathlib import Path
 
 
 def register(sub) -> None:
+    from space_ti.commands.report import add_paper_args
+
     p = sub.add_parser("claims-map", help="share of Morris points / calibration trials where each claim holds")
     p.add_argument("databases", nargs="+", metavar="runs.sqlite",
                    help="the runs.sqlite of `space-ti sensitivity` or `space-ti calibrate` output folders")
-    p.add_argument("--paper", metavar="table1.csv",
-                   help="score each point against the paper's Table I too (default: paper/table1.csv beside the "
-                        "maps folder, if it is there)")
-    p.add_argument("--maps-dir", metavar="DIR",
-                   help="the maps folder the default --paper is found beside (default $SPACE_TI_MAPS, else "
-                        "../shared/maps)")
+    add_paper_args(p, "score each point against the paper's Table I too")
     p.add_argument("-o", "--out", metavar="DIR", default="claims-map", help="output folder (default claims-map/)")
     p.set_defaults(func=main)
 

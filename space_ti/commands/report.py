@@ -15,13 +15,17 @@ def register(sub) -> None:
     p.add_argument("--readings", metavar="M+R,...",
                    help="report these readings (e.g. alloc+density,lane+space) as their methods, in Table I and the "
                         "claims, leaving out the method's other readings; default: every method name as stored")
+    add_paper_args(p, "compare Table I with the paper's, cell by cell")
+    p.set_defaults(func=main)
+
+
+def add_paper_args(p, what: str) -> None:
+    """--paper and the --maps-dir its default is found beside, read by `paper_table_of`."""
     p.add_argument("--paper", metavar="table1.csv",
-                   help="compare Table I with the paper's, cell by cell (default: paper/table1.csv beside the maps "
-                        "folder, when it is there)")
+                   help=f"{what} (default: paper/table1.csv beside the maps folder, when it is there)")
     p.add_argument("--maps-dir", metavar="DIR",
                    help="the maps folder the default --paper is found beside (default $SPACE_TI_MAPS, else "
                         "../shared/maps)")
-    p.set_defaults(func=main)
 
 
 def paper_table_of(arg: str | None, maps: str | None) -> tuple[Path, list] | None:
