@@ -215,6 +215,31 @@ def test_paper_presets_follow_their_selection_rule(capsys):
     assert chosen["largest-houseexpo"][-1] == houseexpo[-1], "the largest home is in both samples"
 
 
+def test_selection_rules_on_measured_maps():
+    """What each rule keeps and chooses, on maps measured by hand: a home must be 95 % reachable and large
+    enough for 256 robots to start on a third of it; a floor must be 95 % reachable, 25-70 m across and not
+    flagged by OSU."""
+    from space_ti.scenes.selection import (Measured, evenly_ranked, houseexpo_candidates, kth_candidates,
+                                           largest, min_home_m2)
+
+    floor = min_home_m2()
+    ok = Measured("houseexpo/ok.yaml", 20, 20, 2 * floor, 1.9 * floor)
+    leaky = Measured("houseexpo/leaky.yaml", 20, 20, 2 * floor, 1.8 * floor)
+    small = Measured("houseexpo/small.yaml", 5, 5, 0.9 * floor, 0.9 * floor)
+    assert houseexpo_candidates([ok, leaky, small]) == [ok]
+
+    wide = Measured("kth/osu_gazebo_worlds/wide.world", 71, 10, 500, 500)
+    flagged = Measured("kth/osu_gazebo_worlds/50037764_PLAN2.world", 40, 10, 300, 300)
+    floor_ok = Measured("kth/osu_gazebo_worlds/fine.world", 10, 30, 250, 240)
+    short = Measured("kth/osu_gazebo_worlds/short.world", 24, 10, 200, 200)
+    assert kth_candidates([wide, flagged, floor_ok, short]) == [floor_ok]
+
+    homes = [Measured(f"houseexpo/{i}.yaml", 10, 10, a, a) for i, a in enumerate([300, 100, 500, 200, 400])]
+    assert [m.reachable_m2 for m in largest(homes, 2)] == [400, 500]
+    assert [m.reachable_m2 for m in evenly_ranked(homes, 3)] == [100, 300, 500]
+    assert largest(homes, 0) == [] and evenly_ranked([], 3) == []
+
+
 def test_ros_orientation_and_unknown(tmp_path):
     img = np.zeros((300, 300), np.uint8)
     img[10:150, 10:290] = 255            # top of the image: large y
