@@ -32,7 +32,7 @@ from space_ti.sweep.bounds import BOUNDS
 from space_ti.sweep.claims import MEASURES, TEXTS, check_claims
 from space_ti.sweep.points import point_rows, stored_points
 from space_ti.sweep.report import build
-from space_ti.sweep.table1 import bias_bound, loss, rate_bias
+from space_ti.sweep.table1 import comparison
 
 ROLES = ("morris", "trial")
 OUTPUTS = ("claims_map.md", "claims_map.csv", "claims_map_nearest.csv", "claims_map.png", "claims_map.pdf",
@@ -57,11 +57,11 @@ class PointClaims:
 def table1_score(rows: list[dict], paper: list) -> dict | None:
     """A point's Table I score, or None where a cell is undefined (a calibration trial there fails)."""
     try:
-        result = loss(rows, paper)
+        scored = comparison(rows, paper)
     except SpaceError:
         return None
-    return {"rms": result.rms, "bound": bias_bound(result.terms),
-            "bias": {ds: m for ds, (m, _) in rate_bias(result.terms).items()}}
+    return {"rms": scored["rms_log_ratio"], "bound": scored["bias_bound"],
+            "bias": {ds: b["mean_log_ratio"] for ds, b in scored["rate_bias"].items()}}
 
 
 def point_claims(db: str | Path, paper: list | None = None) -> tuple[list[PointClaims], int]:
