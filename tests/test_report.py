@@ -227,6 +227,34 @@ def test_report_of_one_contact_free_map_counts_in_the_singular_and_keeps_rates_n
     assert ax.get_title() == "Homes (1 map, 1 seed)"
 
 
+def test_a_run_stored_again_by_other_model_code_counts_once(tmp_path):
+    """A folder swept again after a model change holds each (map, method, N, seed, parameters) under two keys:
+    the report counts the newest run alone, and says how many it left out."""
+    db = tmp_path / "r.sqlite"
+    with Store(db) as store:
+        for r in fixed_rows():
+            store.put(r)
+        store.put(dict(fixed_rows()[0], key="old-model", contact_rate=5.0))
+        store.put(dict(fixed_rows()[1], key="other-seed", seed=9, contact_rate=0.6))
+    con = sqlite3.connect(db)
+    with con:
+        con.execute("UPDATE runs SET finished_at = '2000-01-01T00:00:00.000Z' WHERE key = 'old-model'")
+    con.close()
+    from space_ti.sweep.report import latest_runs
+
+    with Store(db, create=False) as store:
+        rows, older = latest_runs(store.rows())
+    assert older == 1 and len(rows) == len(fixed_rows()) + 1 and "old-model" not in {r["key"] for r in rows}
+    r64 = build(rows)["datasets"][0]["rows"][1]
+    assert r64["methods"]["frontier"]["runs"] == 5
+    assert r64["methods"]["frontier"]["contact_rate"]["mean"] == pytest.approx((0.5 + 0.7 + 0.4 + 0.6 + 0.6) / 5)
+    res = subprocess.run([sys.executable, "-m", "space_ti.cli", "report", str(db), "-o", str(tmp_path / "rep")],
+                         capture_output=True, text=True, timeout=120)
+    assert res.returncode == 0, res.stderr
+    assert res.stdout.startswith(f"report of {len(rows)} runs (1 older run of the same map, method, N, seed and "
+                                 "parameters left out, stored by other model code):\n"), res.stdout
+
+
 def test_report_cli(tmp_path):
     db = tmp_path / "r.sqlite"
     with Store(db) as store:

@@ -44,7 +44,7 @@ def report(db: str, out: str, readings: str | None = None, paper: tuple[Path, li
     from space_ti.config import parse_list
     from space_ti.sweep.claims import claim_lines, claims_miss
     from space_ti.sweep.db import Store
-    from space_ti.sweep.report import as_readings, paper_comparison, write_report
+    from space_ti.sweep.report import as_readings, latest_runs, paper_comparison, write_report
 
     out_dir = Path(out)
     if out_dir.exists() and not out_dir.is_dir():
@@ -53,6 +53,7 @@ def report(db: str, out: str, readings: str | None = None, paper: tuple[Path, li
         rows = store.rows("ok")
         scenes = store.scenes()
         failed = store.count("failed")
+    rows, older = latest_runs(rows)
     if readings is not None:
         rows = as_readings(rows, parse_list(readings, "--readings", kind="method readings"))
     if not rows:
@@ -60,7 +61,10 @@ def report(db: str, out: str, readings: str | None = None, paper: tuple[Path, li
     out_dir.mkdir(parents=True, exist_ok=True)
     cmp = paper_comparison(rows, *paper) if paper is not None else None
     paths, claims = write_report(rows, out_dir, scenes, cmp)
-    note = f" ({failed} failed runs left out; `space-ti sweep ... --retry-failed` reruns them)" if failed else ""
+    notes = ([f"{failed} failed runs left out; `space-ti sweep ... --retry-failed` reruns them"] if failed else []) + \
+        ([f"{older} older run{'s' if older > 1 else ''} of the same map, method, N, seed and parameters left out, stored by other model "
+          f"code"] if older else [])
+    note = f" ({'; '.join(notes)})" if notes else ""
     print(f"report of {len(rows)} runs{note}:")
     for path in paths.values():
         print(f"  {path}")

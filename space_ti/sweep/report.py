@@ -56,6 +56,20 @@ def as_readings(rows: list[dict], readings: list[str]) -> list[dict]:
     return out
 
 
+def latest_runs(rows: list[dict]) -> tuple[list[dict], int]:
+    """The rows with each run counted once, and how many were left out. A run's key holds the model code's
+    fingerprint, so a database swept again after a model change holds the same (map, method, N, seed,
+    parameters) under two keys; counting both would weigh those seeds twice in every mean and test. The
+    newest is the current code's."""
+    latest: dict[tuple, dict] = {}
+    for r in rows:
+        run = (r["dataset"], r["map_hash"], r["map_scale"], r["method"], r["robots"], r["seed"], r["config"])
+        if run not in latest or r["finished_at"] > latest[run]["finished_at"]:
+            latest[run] = r
+    kept = {id(r) for r in latest.values()}
+    return [r for r in rows if id(r) in kept], len(rows) - len(latest)
+
+
 def _shared_config(stored: str) -> str:
     """A stored configuration without the readings of the methods: `lane+space` differs from `lane` by its
     lane_base, as a method differs from another, not as a parameter set does."""
