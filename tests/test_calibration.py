@@ -428,3 +428,16 @@ def test_the_readme_states_the_box_of_the_code():
 
     readme = (Path(__file__).resolve().parents[1] / "README.md").read_text()
     assert "\n".join(table_lines(list(BOUNDS))) in readme, "the README's box table is table_lines(BOUNDS)"
+
+
+@pytest.mark.parametrize("name", ["calibrated", "nearest-claims"])
+def test_the_shipped_parameter_sets_load_and_lie_in_the_box(name):
+    """The two sets the README reproduces with are `--config` files inside the plausible box, not presets."""
+    from space_ti.config import load_config
+    from space_ti.presets import presets
+    from space_ti.sweep.bounds import BOUNDS
+
+    path = Path(__file__).resolve().parents[1] / "scenes" / f"{name}.toml"
+    cfg = load_config(path)
+    assert all(b.lo <= getattr(cfg, b.name) <= b.hi for b in BOUNDS)
+    assert name not in presets("sweep") and name not in presets("figure")
