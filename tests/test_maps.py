@@ -223,7 +223,7 @@ def test_selection_rules_on_measured_maps():
                                            largest, min_home_m2)
 
     floor = min_home_m2()
-    ok = Measured("houseexpo/ok.yaml", 20, 20, 2 * floor, 1.9 * floor)
+    ok = Measured("houseexpo/ok.yaml", 20, 20, 2 * floor, 1.95 * floor)
     leaky = Measured("houseexpo/leaky.yaml", 20, 20, 2 * floor, 1.8 * floor)
     small = Measured("houseexpo/small.yaml", 5, 5, 0.9 * floor, 0.9 * floor)
     assert houseexpo_candidates([ok, leaky, small]) == [ok]

@@ -61,9 +61,10 @@ def report(db: str, out: str, readings: str | None = None, paper: tuple[Path, li
     out_dir.mkdir(parents=True, exist_ok=True)
     cmp = paper_comparison(rows, *paper) if paper is not None else None
     paths, claims = write_report(rows, out_dir, scenes, cmp)
-    notes = ([f"{failed} failed runs left out; `space-ti sweep ... --retry-failed` reruns them"] if failed else []) + \
-        ([f"{older} older run{'s' if older > 1 else ''} of the same map, method, N, seed and parameters left out, stored by other model "
-          f"code"] if older else [])
+    notes = [f"{failed} failed runs left out; `space-ti sweep ... --retry-failed` reruns them"] if failed else []
+    if older:
+        notes.append(f"{older} older run{'s' if older > 1 else ''} of the same map, method, N, seed and parameters "
+                     f"left out, stored by other model code")
     note = f" ({'; '.join(notes)})" if notes else ""
     print(f"report of {len(rows)} runs{note}:")
     for path in paths.values():
