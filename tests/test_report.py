@@ -229,13 +229,15 @@ def test_report_of_one_contact_free_map_counts_in_the_singular_and_keeps_rates_n
 
 def test_a_run_stored_again_by_other_model_code_counts_once(tmp_path):
     """A folder swept again after a model change holds each (map, method, N, seed, parameters) under two keys:
-    the report counts the newest run alone, and says how many it left out."""
+    the report counts the newest run alone, and says how many it left out: on the console, in table1.md and
+    in results.json, so a table read later says what it omits."""
     db = tmp_path / "r.sqlite"
     with Store(db) as store:
         for r in fixed_rows():
             store.put(r)
         store.put(dict(fixed_rows()[0], key="old-model", contact_rate=5.0))
         store.put(dict(fixed_rows()[1], key="other-seed", seed=9, contact_rate=0.6))
+        store.put(dict(fixed_rows()[2], key="broken", seed=7, status="failed", error="boom"))
     con = sqlite3.connect(db)
     with con:
         con.execute("UPDATE runs SET finished_at = '2000-01-01T00:00:00.000Z' WHERE key = 'old-model'")
@@ -251,8 +253,11 @@ def test_a_run_stored_again_by_other_model_code_counts_once(tmp_path):
     res = subprocess.run([sys.executable, "-m", "space_ti.cli", "report", str(db), "-o", str(tmp_path / "rep")],
                          capture_output=True, text=True, timeout=120)
     assert res.returncode == 0, res.stderr
-    assert res.stdout.startswith(f"report of {len(rows)} runs (1 older run of the same map, method, N, seed and "
-                                 "parameters left out, stored by other model code):\n"), res.stdout
+    said = ("1 failed run left out; `space-ti sweep ... --retry-failed` reruns it; 1 older run of the same map, "
+            "method, N, seed and parameters left out, stored by other model code")
+    assert res.stdout.startswith(f"report of {len(rows)} runs ({said}):\n"), res.stdout
+    assert f"Not counted: {said}." in (tmp_path / "rep" / "table1.md").read_text()
+    assert json.loads((tmp_path / "rep" / "results.json").read_text())["left_out"] == {"failed": 1, "older": 1}
 
 
 def test_report_cli(tmp_path):
@@ -280,6 +285,8 @@ def test_report_cli(tmp_path):
         "    Homes N=64: undecided; path_per_area {frontier 2.1, mmpf 2.1, alloc --, lane --, space 2}"]
     assert "(2) FAILS: SPACE's safety gain" in res.stdout and "    Homes N=64: FAILS; gain 5.5, p 0.0182" in res.stdout
     assert "## The paper's claims" in (out / "table1.md").read_text()
+    # The retry replaced the failure; it is the first row's run under another key, so one of the two is left out.
+    assert json.loads((out / "results.json").read_text())["left_out"] == {"failed": 0, "older": 1}
     claims = json.loads((out / "results.json").read_text())["claims"]
     assert [c["holds"] for c in claims] == [None, False, True, False, True, None, None]
     # How far the claims are from holding: gain 5.5x and p 0.018 (in range, p out), Δ +2.8 %, undecided claims.

@@ -44,7 +44,7 @@ def report(db: str, out: str, readings: str | None = None, paper: tuple[Path, li
     from space_ti.config import parse_list
     from space_ti.sweep.claims import claim_lines, claims_miss
     from space_ti.sweep.db import Store
-    from space_ti.sweep.report import as_readings, latest_runs, paper_comparison, write_report
+    from space_ti.sweep.report import as_readings, latest_runs, left_out_text, paper_comparison, write_report
 
     out_dir = Path(out)
     if out_dir.exists() and not out_dir.is_dir():
@@ -60,12 +60,9 @@ def report(db: str, out: str, readings: str | None = None, paper: tuple[Path, li
         raise SpaceError(f"{db}: holds no finished runs to report")
     out_dir.mkdir(parents=True, exist_ok=True)
     cmp = paper_comparison(rows, *paper) if paper is not None else None
-    paths, claims = write_report(rows, out_dir, scenes, cmp)
-    notes = [f"{failed} failed runs left out; `space-ti sweep ... --retry-failed` reruns them"] if failed else []
-    if older:
-        notes.append(f"{older} older run{'s' if older > 1 else ''} of the same map, method, N, seed and parameters "
-                     f"left out, stored by other model code")
-    note = f" ({'; '.join(notes)})" if notes else ""
+    left_out = {"failed": failed, "older": older}
+    paths, claims = write_report(rows, out_dir, scenes, cmp, left_out)
+    note = f" ({left_out_text(left_out)})" if left_out_text(left_out) else ""
     print(f"report of {len(rows)} runs{note}:")
     for path in paths.values():
         print(f"  {path}")

@@ -220,6 +220,8 @@ def _notes() -> list[str]:
 
 def markdown(doc: dict) -> str:
     lines = ["# Table I: contact rate and SPACE's efficiency and safety", ""]
+    if left_out_text(doc.get("left_out", {})):
+        lines += [f"Not counted: {left_out_text(doc['left_out'])}.", ""]
     for ds in doc["datasets"]:
         methods = ds["methods"]
         lines += [f"## {ds['dataset']}: {counted(len(ds['maps']), 'map')}, {counted(len(ds['seeds']), 'seed')}", ""]
@@ -410,14 +412,29 @@ def paper_comparison(rows: list[dict], source: Path, paper: list) -> dict:
     return {"source": str(source), **out}
 
 
+def left_out_text(left_out: dict) -> str:
+    """The runs of the database a report does not count, in words; empty when it counts them all."""
+    notes = []
+    failed, older = left_out.get("failed", 0), left_out.get("older", 0)
+    if failed:
+        notes.append(f"{counted(failed, 'failed run')} left out; `space-ti sweep ... --retry-failed` reruns "
+                     f"{'them' if failed > 1 else 'it'}")
+    if older:
+        notes.append(f"{counted(older, 'older run')} of the same map, method, N, seed and parameters left out, "
+                     f"stored by other model code")
+    return "; ".join(notes)
+
+
 def write_report(rows: list[dict], out_dir: Path, scenes: dict | None = None,
-                 paper: dict | None = None) -> tuple[dict[str, Path], list[Claim]]:
+                 paper: dict | None = None, left_out: dict | None = None) -> tuple[dict[str, Path], list[Claim]]:
     """Every output file, and the paper's claims checked on the same numbers (also in the JSON and Markdown).
     `scenes` (`Store.scenes()`) are the floorplans the contact heat maps are drawn over; without them there
-    are none. `paper` (`paper_comparison`) puts Table I beside the paper's, cell by cell."""
+    are none. `paper` (`paper_comparison`) puts Table I beside the paper's, cell by cell. `left_out` counts
+    the database's runs that `rows` do not hold (failed, older), so the files say what the numbers omit."""
     from space_ti.sweep import anatomy_report
 
     doc = build(rows)
+    doc["left_out"] = {"failed": 0, "older": 0, **(left_out or {})}
     doc["notes"] = _notes()
     if paper is not None:
         doc["paper"] = paper
