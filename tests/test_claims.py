@@ -98,6 +98,20 @@ def test_each_claim_can_fail(cid, mutate):
     assert got[cid] is False and all(v is True for k, v in got.items() if k != cid), got
 
 
+def test_claim_7_splits_the_path_spread_into_coverage_time_and_distance_a_tick():
+    """Path per covered area is N x T_cov x distance a robot moves in a tick / area: claim 7's check gives the
+    spread of each factor over the five, so a failure says which one makes it; without the distance, only T_cov's."""
+    doc = paper_doc()
+    check = next(c for c in check_claims(doc)[6].checks if c["dataset"] == "HouseExpo" and c["N"] == 256)
+    # SPACE 654 ticks, frontier 2 % faster, the others 5 % slower than SPACE.
+    assert check["t_cov_spread"] == pytest.approx(1.05 * 1.02 - 1, rel=1e-12) and "distance_spread" not in check
+    for m, d in zip(FIVE, (0.0112, 0.0105, 0.0104, 0.0103, 0.0104)):
+        row(doc, "HouseExpo", 256)["methods"][m]["distance_per_tick"] = {"mean": d}
+    check = next(c for c in check_claims(doc)[6].checks if c["dataset"] == "HouseExpo" and c["N"] == 256)
+    assert check["distance_spread"] == pytest.approx((0.0112 - 0.0103) / 0.0103, rel=1e-12)
+    assert check["holds"] is True, "the verdict is the path's spread alone"
+
+
 def test_random_walk_never_decides():
     def best_random(d):
         for name in PAPER:

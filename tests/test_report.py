@@ -124,6 +124,19 @@ def row(method, n, map_name, seed, rate, t_cov, ticks=None):
     return result_row(task, "test", result, {"space_ti": "t"})
 
 
+def test_distance_a_robot_moves_in_a_tick_is_path_over_robots_and_t_cov():
+    """Path per covered area is N x T_cov x distance per robot-tick / area; the report keeps the third factor,
+    to T_cov (the ticks run for a censored run), so a spread of paths can be told from a spread of times."""
+    doc = build(fixed_rows())
+    n16, n64 = doc["datasets"][0]["rows"]
+    assert n64["methods"]["frontier"]["distance_per_tick"]["mean"] == pytest.approx(
+        np.mean([100.0 / (64 * t) for t in (800, 900, 1000, 900)]), rel=1e-12)
+    assert n16["methods"]["space"]["distance_per_tick"]["mean"] == pytest.approx(100.0 / (16 * 15000), rel=1e-12)
+    text = markdown(doc)
+    assert "Distance a robot moves in a tick to T_cov (mm), Homes" in text
+    assert f"| 64 | {1000 * np.mean([100.0 / (64 * t) for t in (800, 900, 1000, 900)]):.2f} |" in text
+
+
 def test_a_reading_is_reported_as_its_method_and_is_no_other_configuration():
     def reading(method, base_key, base, rate):
         r = row(method, 64, "a", 1, rate, 900)

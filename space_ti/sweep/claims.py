@@ -179,12 +179,22 @@ def _safer_than_frontier(row):
     return rates["alloc"] < rates["frontier"] and rates["lane"] < rates["frontier"], {"contact_rate": rates}
 
 
+def _spread(values) -> float:
+    return (max(values) - min(values)) / min(values)
+
+
 def _path_spread(row):
     paths = {m: _mean(row, m, "path_per_area") for m in FIVE}
     if any(v is None for v in paths.values()) or min(paths.values()) <= 0:
         return None, {"path_per_area": paths}
-    spread = (max(paths.values()) - min(paths.values())) / min(paths.values())
-    return spread <= PATH_SPREAD, {"path_per_area": paths, "spread": spread}
+    numbers = {"path_per_area": paths, "spread": _spread(paths.values())}
+    # Path per covered area is N x T_cov x distance a robot moves in a tick / area: the two factors' spreads
+    # say which makes the paths differ (a table without the distance has only the first).
+    for key, name in (("t_cov", "t_cov_spread"), ("distance_per_tick", "distance_spread")):
+        values = [_mean(row, m, key) if key in row["methods"][m] else None for m in FIVE]
+        if all(v is not None and v > 0 for v in values):
+            numbers[name] = _spread(values)
+    return numbers["spread"] <= PATH_SPREAD, numbers
 
 
 def check_claims(doc: dict, homes: str = HOMES, floors: str = FLOORS) -> list[Claim]:

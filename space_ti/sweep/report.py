@@ -38,6 +38,13 @@ def _t_cov(row: dict) -> float:
     return float(row["ticks"] if row["censored"] else row["t_cov"])
 
 
+def _distance_per_tick(row: dict) -> float:
+    """Metres a robot moved in a tick, over the run to T_cov: path per covered area is robots x T_cov x this
+    / area, so the report can say which of the two makes the methods' paths differ."""
+    ticks, path = _t_cov(row), row["path_length"]
+    return path / (row["robots"] * ticks) if path is not None and ticks > 0 else math.nan
+
+
 def as_readings(rows: list[dict], readings: list[str]) -> list[dict]:
     """The rows with each named reading (`alloc+density`) reported as its method (`alloc`), in Table I's
     column and the claims, and every other reading of that method, plain name included, left out."""
@@ -145,6 +152,7 @@ def build(rows: list[dict]) -> dict:
                     "wall_contact_rate": summarize(r["wall_contact_rate"] for r in runs).as_dict(),
                     "t_cov": summarize(_t_cov(r) for r in runs).as_dict(),
                     "path_per_area": summarize(r["path_per_area"] for r in runs).as_dict(),
+                    "distance_per_tick": summarize(_distance_per_tick(r) for r in runs).as_dict(),
                     "contacts": summarize(r["contacts"] for r in runs).as_dict(),
                 }
             base, ours = cells.get((ds, n, BASELINE)), cells.get((ds, n, OURS))
@@ -238,6 +246,13 @@ def markdown(doc: dict) -> str:
         lines += ["| N | " + " | ".join(LABELS.get(m, m) for m in methods) + " |", "|" + "---:|" * (len(methods) + 1)]
         for row in ds["rows"]:
             vals = [_num(row["methods"][m]["path_per_area"]["mean"], 2) if m in row["methods"] else "--"
+                    for m in methods]
+            lines.append(f"| {row['N']} | " + " | ".join(vals) + " |")
+        lines += ["", f"Distance a robot moves in a tick to T_cov (mm), {ds['dataset']}: path per covered area is N x "
+                      "T_cov x this / area.", ""]
+        lines += ["| N | " + " | ".join(LABELS.get(m, m) for m in methods) + " |", "|" + "---:|" * (len(methods) + 1)]
+        for row in ds["rows"]:
+            vals = [_num(1000 * row["methods"][m]["distance_per_tick"]["mean"], 2) if m in row["methods"] else "--"
                     for m in methods]
             lines.append(f"| {row['N']} | " + " | ".join(vals) + " |")
         lines.append("")
