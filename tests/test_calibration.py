@@ -192,6 +192,28 @@ def test_the_trade_off_puts_a_point_in_the_box_only_where_both_claims_hold():
                                           ("db", "no gain", 0.02, 1.2, False)]
 
 
+def test_the_path_split_gives_claim_7s_spread_beside_its_two_factors_per_dataset_and_n():
+    from space_ti.sweep.claims_map import PointClaims, path_markdown, path_split
+
+    def check(n, spread, t_cov, distance, longest, dataset="A"):
+        return {"dataset": dataset, "N": n, "spread": spread, "t_cov_spread": t_cov, "distance_spread": distance,
+                "longest": longest}
+
+    points = [PointClaims("db", "p0", {}, {}, paths=(check(16, 0.03, 0.02, 0.01, "alloc"),
+                                                     check(256, 0.09, 0.01, 0.08, "frontier"))),
+              PointClaims("db", "p1", {}, {}, paths=(check(16, 0.06, 0.05, 0.02, "frontier"),
+                                                     check(256, 0.07, 0.02, None, "frontier"))),
+              PointClaims("db", "p2", {}, {}, paths=(check(256, 0.12, 0.03, 0.10, "mmpf"),))]
+    n16, n256 = path_split(points)
+    assert (n16.N, n16.points, n16.within, n16.spread) == (16, 2, 1, (0.03, "p0", pytest.approx(0.045)))
+    assert n16.t_cov == (0.02, pytest.approx(0.035)) and n16.distance == (0.01, pytest.approx(0.015))
+    assert n256.within == 0 and n256.spread == (0.07, "p1", 0.09)
+    assert n256.distance == (0.08, pytest.approx(0.09)), "a point without the distance leaves it out of that column"
+    assert n256.longest == {"frontier": 2, "mmpf": 1}
+    text = path_markdown([n16, n256], {"db": "db: 3 points"})
+    assert "| A | 256 | 3 | 0 | 7.0 % at p1 | 9.0 % | 1.0 / 2.0 % | 8.0 / 9.0 % | frontier 2, mmpf 1 |" in text
+
+
 def test_the_table_one_summary_finds_whether_the_datasets_rate_factors_come_within_2x_together():
     from space_ti.sweep.claims_map import PointClaims, table1_summary
 

@@ -18,25 +18,30 @@ log-ratio over the cells its sample has), with each dataset's rate factor (`tabl
 mean over the congested contact-rate cells of simulated over paper) and the least RMS those factors allow
 (`table1.bias_bound`): the third figure sets the two datasets' factors against each other, with the square
 where both are within 2x.
+
+Claim 7's spread of path per covered area is split at every point into its two factors (path per covered area
+is N x T_cov x the distance a robot moves in a tick / area): the spread of the five methods' coverage times
+and that of their distances a tick, with the method of the longest path, per dataset and N.
 """
 
 from __future__ import annotations
 
 import math
+import statistics
 from dataclasses import dataclass, field
 from pathlib import Path
 
 from space_ti.errors import SpaceError
 from space_ti.io import atomic_path, save_figure, write_csv
 from space_ti.sweep.bounds import BOUNDS
-from space_ti.sweep.claims import MEASURES, TEXTS, check_claims
+from space_ti.sweep.claims import MEASURES, PATH_SPREAD, TEXTS, check_claims
 from space_ti.sweep.points import point_rows, stored_points
 from space_ti.sweep.report import build
 from space_ti.sweep.table1 import comparison
 
 ROLES = ("morris", "trial")
-OUTPUTS = ("claims_map.md", "claims_map.csv", "claims_map_nearest.csv", "claims_map.png", "claims_map.pdf",
-           "claims_map_tradeoff.png", "claims_map_tradeoff.pdf")
+OUTPUTS = ("claims_map.md", "claims_map.csv", "claims_map_nearest.csv", "claims_map_path.csv", "claims_map.png",
+           "claims_map.pdf", "claims_map_tradeoff.png", "claims_map_tradeoff.pdf")
 # The trade-off figure's panels, (claim across, claim up): coverage time (4) against safety (2, 5), travel (7)
 # against claim 2's gain.
 TRADEOFF = (("4", "2"), ("4", "5"), ("7", "2"))
@@ -52,6 +57,15 @@ class PointClaims:
     holds: dict[str, bool | None]    # claim id -> holds
     worst: dict[str, float | None] = field(default_factory=dict)   # claim id -> its measure's worst check
     table1: dict | None = None   # against the paper's Table I: {"rms", "bound", "bias": {dataset: mean log-ratio}}
+    paths: tuple = ()            # claim 7's decided checks: {"dataset", "N", "spread", "t_cov_spread",
+                                 # "distance_spread" (None where unknown), "longest": method}
+
+
+def _path_check(check: dict) -> dict:
+    paths = check["path_per_area"]
+    return {"dataset": check["dataset"], "N": check["N"], "spread": check["spread"],
+            "t_cov_spread": check.get("t_cov_spread"), "distance_spread": check.get("distance_spread"),
+            "longest": max(paths, key=paths.get)}
 
 
 def table1_score(rows: list[dict], paper: list) -> dict | None:
@@ -78,9 +92,11 @@ def point_claims(db: str | Path, paper: list | None = None) -> tuple[list[PointC
             incomplete += 1
             continue
         claims = check_claims(build(rows))
+        path_checks = next(c.checks for c in claims if c.id == "7")
         out.append(PointClaims(str(db), name, params, {c.id: c.holds for c in claims},
                                {c.id: MEASURES[c.id].worst(c) for c in claims},
-                               None if paper is None else table1_score(rows, paper)))
+                               None if paper is None else table1_score(rows, paper),
+                               tuple(_path_check(c) for c in path_checks if "spread" in c)))
     return out, incomplete
 
 
@@ -224,6 +240,68 @@ def table1_figure(points: list[PointClaims], labels: dict[str, str]):
     return fig
 
 
+@dataclass(frozen=True)
+class PathSplit:
+    source: str
+    dataset: str
+    N: int
+    points: int
+    within: int                               # points whose path spread is within claim 7's bound
+    spread: tuple[float, str, float]          # the lowest path spread, its point, and the median
+    t_cov: tuple[float, float] | None         # the coverage times' spread: lowest and median over the points
+    distance: tuple[float, float] | None      # the distances' a tick spread: lowest and median
+    longest: dict[str, int]                   # method -> points where its path per covered area is the longest
+
+
+def _low_median(values: list[float]) -> tuple[float, float] | None:
+    return (min(values), statistics.median(values)) if values else None
+
+
+def path_split(points: list[PointClaims]) -> list[PathSplit]:
+    """Per source, dataset and N, claim 7's path spread over the points beside its two factors' spreads."""
+    groups: dict[tuple, list[tuple[str, dict]]] = {}
+    for p in points:
+        for c in p.paths:
+            groups.setdefault((p.source, c["dataset"], c["N"]), []).append((p.point, c))
+    out = []
+    for (source, dataset, n), checks in groups.items():
+        lowest = min(checks, key=lambda pc: pc[1]["spread"])
+        longest: dict[str, int] = {}
+        for _, c in checks:
+            longest[c["longest"]] = longest.get(c["longest"], 0) + 1
+        out.append(PathSplit(source, dataset, n, len(checks), sum(c["spread"] <= PATH_SPREAD for _, c in checks),
+                             (lowest[1]["spread"], lowest[0], statistics.median(c["spread"] for _, c in checks)),
+                             _low_median([c["t_cov_spread"] for _, c in checks if c["t_cov_spread"] is not None]),
+                             _low_median([c["distance_spread"] for _, c in checks
+                                          if c["distance_spread"] is not None]),
+                             dict(sorted(longest.items(), key=lambda kv: -kv[1]))))
+    return sorted(out, key=lambda s: (list(dict.fromkeys(p.source for p in points)).index(s.source), s.dataset, s.N))
+
+
+def path_markdown(splits: list[PathSplit], labels: dict[str, str]) -> str:
+    def pct(pair):
+        return "--" if pair is None else f"{100 * pair[0]:.1f} / {100 * pair[1]:.1f} %"
+
+    lines = ["# Claim 7: what spreads the paths", "",
+             "Path per covered area is N x T_cov x the distance a robot moves in a tick / area, so its spread over "
+             "the five methods comes from their coverage times, their distances a tick, or both. Per dataset and N, "
+             "over the points: how many keep the path spread within claim 7's bound, the lowest path spread (at "
+             "which point) and the median, each factor's spread (lowest / median), and how often each method "
+             "has the longest path.", ""]
+    for source in dict.fromkeys(s.source for s in splits):
+        lines += [f"## {labels[source]}", "",
+                  "| dataset | N | points | path spread within bound | lowest path spread | median | T_cov spread | "
+                  "distance a tick spread | longest path |", "|---|---:|---:|---:|---|---:|---:|---:|---|"]
+        for s in splits:
+            if s.source == source:
+                low, at, median = s.spread
+                lines.append(f"| {s.dataset} | {s.N} | {s.points} | {s.within} | {100 * low:.1f} % at {at} | "
+                             f"{100 * median:.1f} % | {pct(s.t_cov)} | {pct(s.distance)} | "
+                             + ", ".join(f"{m} {k}" for m, k in s.longest.items()) + " |")
+        lines.append("")
+    return "\n".join(lines)
+
+
 def _nearest(s: ClaimSummary) -> str:
     m = MEASURES[s.claim]
     if s.nearest is None:
@@ -336,7 +414,9 @@ def write_outputs(out_dir: Path, summaries: list[ClaimSummary], labels: dict[str
     """The claims map's files; with `table1` (`table1_summary` of the same points) its section of the table
     and its own CSV and figure too."""
     paths = {name: out_dir / name for name in OUTPUTS + (TABLE1_OUTPUTS if table1 is not None else ())}
-    text = markdown(summaries, labels) + ("" if table1 is None else "\n" + table1_markdown(table1, labels))
+    splits = path_split(points)
+    text = (markdown(summaries, labels) + ("" if table1 is None else "\n" + table1_markdown(table1, labels))
+            + "\n" + path_markdown(splits, labels))
     with atomic_path(paths["claims_map.md"]) as tmp:
         tmp.write_text(text, encoding="utf-8")
     write_csv(paths["claims_map.csv"], [["source", "claim", "points_decided", "holds_share", "parameter",
@@ -346,6 +426,12 @@ def write_outputs(out_dir: Path, summaries: list[ClaimSummary], labels: dict[str
                                                  "lowest", "highest"]]
               + [[s.source, s.claim, MEASURES[s.claim].what, MEASURES[s.claim].needed,
                   *(s.nearest or ("", "")), *(s.worst_range or ("", ""))] for s in summaries])
+    write_csv(paths["claims_map_path.csv"], [["source", "dataset", "N", "points", "path_spread_within_bound",
+                                              "lowest_path_spread", "lowest_point", "median_path_spread",
+                                              "lowest_t_cov_spread", "median_t_cov_spread",
+                                              "lowest_distance_spread", "median_distance_spread", "longest_path"]]
+              + [[s.source, s.dataset, s.N, s.points, s.within, *s.spread, *(s.t_cov or ("", "")),
+                  *(s.distance or ("", "")), " ".join(f"{m}:{k}" for m, k in s.longest.items())] for s in splits])
     save_figure(figure(summaries, labels), paths["claims_map.png"], paths["claims_map.pdf"])
     save_figure(tradeoff_figure(points, labels), paths["claims_map_tradeoff.png"], paths["claims_map_tradeoff.pdf"])
     if table1 is not None:
