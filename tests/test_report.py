@@ -17,6 +17,7 @@ from scipy import stats
 
 from space_ti.sweep.db import Store, result_row
 from space_ti.errors import SpaceError
+from space_ti.sweep.claims import check_claims
 from space_ti.sweep.report import as_readings, build, flagged, markdown, write_report
 from space_ti.sweep.stats import WILCOXON_ZERO_METHOD, paired_t_test, summarize, t_quantile, wilcoxon_signed_rank
 
@@ -135,6 +136,21 @@ def test_distance_a_robot_moves_in_a_tick_is_path_over_robots_and_t_cov():
     text = markdown(doc)
     assert "Distance a robot moves in a tick to T_cov (mm), Homes" in text
     assert f"| 64 | {1000 * np.mean([100.0 / (64 * t) for t in (800, 900, 1000, 900)]):.2f} |" in text
+
+
+def test_delta_has_the_interval_of_its_paired_differences():
+    """Δ = (SPACE's mean T_cov - frontier's) / frontier's over the pairs, ± the paired differences' 95 %
+    t-interval over the same denominator: four pairs tell a 2.8 % difference apart from none only loosely."""
+    doc = build(fixed_rows())
+    cmp_ = doc["datasets"][0]["rows"][1]["space_vs_frontier"]
+    diffs = np.array([820 - 800, 880 - 900, 1100 - 1000, 900 - 900], dtype=float)
+    half = stats.t.ppf(0.975, 3) * diffs.std(ddof=1) / 2
+    assert cmp_["delta_t_cov_pct"] == pytest.approx(100 * 25 / 900, rel=1e-12)
+    assert cmp_["delta_t_cov_ci95_pct"] == pytest.approx(100 * half / 900, rel=1e-9)
+    assert f"| +2.8 ± {100 * half / 900:.1f}% |" in markdown(doc)
+    four = next(c for c in check_claims(doc) if c.id == "4")
+    check = next(chk for chk in four.checks if chk["N"] == 64)
+    assert check["delta_ci95"] == pytest.approx(100 * half / 900, rel=1e-9), "claim 4's check shows the interval"
 
 
 def test_a_reading_is_reported_as_its_method_and_is_no_other_configuration():

@@ -154,14 +154,21 @@ def _no_more(row):
     return (None if share is None else share >= NO_MORE_SHARE), numbers
 
 
+def _delta(row) -> tuple[float | None, dict]:
+    """Δ, and the numbers a check shows: with its interval where the report has one, so a verdict on the
+    point estimate can be read against what the pairs can tell."""
+    delta, ci = _cmp(row, "delta_t_cov_pct"), _cmp(row, "delta_t_cov_ci95_pct")
+    return delta, {"delta_t_cov_pct": delta, **({} if ci is None else {"delta_ci95": ci})}
+
+
 def _delta_within(row):
-    delta = _cmp(row, "delta_t_cov_pct")
-    return (None if delta is None else abs(delta) <= DELTA_PCT), {"delta_t_cov_pct": delta}
+    delta, numbers = _delta(row)
+    return (None if delta is None else abs(delta) <= DELTA_PCT), numbers
 
 
 def _faster(row):
-    delta = _cmp(row, "delta_t_cov_pct")
-    return (None if delta is None else delta < 0), {"delta_t_cov_pct": delta}
+    delta, numbers = _delta(row)
+    return (None if delta is None else delta < 0), numbers
 
 
 def _mmpf_ratio(row):

@@ -110,6 +110,8 @@ def _compare(base: list[dict], ours: list[dict]) -> dict:
     mean_o = summarize(cr_o).mean if pairs else math.nan
     tb = summarize(_t_cov(b[k]) for k in pairs).mean if pairs else math.nan
     to = summarize(_t_cov(o[k]) for k in pairs).mean if pairs else math.nan
+    # Δ's interval: the paired differences' t-interval over frontier's mean, which the pairs share.
+    delta_ci = summarize(_t_cov(o[k]) - _t_cov(b[k]) for k in pairs).ci if pairs else math.nan
     contested = [k for k in pairs if b[k]["contacts"] or o[k]["contacts"]]
     return {
         "pairs": len(pairs),
@@ -121,6 +123,7 @@ def _compare(base: list[dict], ours: list[dict]) -> dict:
         "no_more_contacts": (sum(o[k]["contacts"] <= b[k]["contacts"] for k in contested) / len(contested))
                             if contested else None,
         "delta_t_cov_pct": 100.0 * (to - tb) / tb if pairs and tb > 0 else None,
+        "delta_t_cov_ci95_pct": 100.0 * delta_ci / tb if pairs and tb > 0 and math.isfinite(delta_ci) else None,
     }
 
 
@@ -198,10 +201,14 @@ def _space_cells(row: dict) -> list[str]:
     ours = row["methods"].get(OURS)
     cmp_ = row["space_vs_frontier"] or {}
     time = _num(ours["t_cov"]["mean"], 0) if ours else "--"
-    delta = cmp_.get("delta_t_cov_pct")
+    delta, delta_ci = cmp_.get("delta_t_cov_pct"), cmp_.get("delta_t_cov_ci95_pct")
     gain = cmp_.get("gain")
     frac = cmp_.get("no_more_contacts")
-    return [time, "--" if delta is None else f"{delta:+.0f}%", "--" if gain is None else f"{gain:.1f}x",
+    if delta is None:
+        delta_text = "--"
+    else:
+        delta_text = f"{delta:+.1f}" + ("" if delta_ci is None else f" ± {delta_ci:.1f}") + "%"
+    return [time, delta_text, "--" if gain is None else f"{gain:.1f}x",
             _p(cmp_.get("p")), _p(cmp_.get("wilcoxon_p")), "--" if frac is None else f"{100 * frac:.0f}%"]
 
 
@@ -214,7 +221,8 @@ def _notes() -> list[str]:
     return ["Contact rate: robot pairs within the contact clearance, per robot per 100 ticks, after the start-up "
              "window; mean ± 95 % t-interval half-width over maps and seeds; row minimum in bold.",
              "SPACE T_cov: mean ticks to the coverage target; Δ: its difference from frontier on the same "
-             "(map, seed) pairs (negative is faster); gain: frontier contact rate / SPACE contact rate; "
+             "(map, seed) pairs (negative is faster), ± the 95 % t-interval half-width of the paired differences "
+             "over frontier's mean; gain: frontier contact rate / SPACE contact rate; "
              "p: two-sided paired t-test of the contact rates on those pairs; W p: two-sided paired Wilcoxon "
              "signed-rank test of the same pairs, pairs with equal rates dropped "
              f"(zero_method={WILCOXON_ZERO_METHOD!r}); "
@@ -337,7 +345,8 @@ def latex(doc: dict) -> str:
                      rf"{counted(len(ds['maps']), 'map')}, {counted(len(ds['seeds']), 'seed')}}}}}\\")
         for row in ds["rows"]:
             cells = [str(row["N"])] + _cells(row, methods, lambda s: rf"\textbf{{{s}}}", r" $\pm$ ")
-            cells += [_tex_escape(c).replace("<", "$<$").replace("≤", r"$\le$") for c in _space_cells(row)]
+            cells += [_tex_escape(c).replace("<", "$<$").replace("≤", r"$\le$").replace(" ± ", r" $\pm$ ")
+                      for c in _space_cells(row)]
             lines.append(" & ".join(cells) + r" \\")
     lines += [r"\bottomrule", r"\end{tabular}", ""]
     lines += ["% " + _tex_escape(n) for n in _notes()]
@@ -350,7 +359,7 @@ def csv_rows(doc: dict) -> list[list]:
     for m in methods:
         head += [f"{m}_contact_rate", f"{m}_contact_rate_ci95", f"{m}_t_cov", f"{m}_path_per_area", f"{m}_runs",
                  f"{m}_censored", f"{m}_flagged"]
-    head += ["space_delta_t_cov_pct", "safety_gain", "p_value", "wilcoxon_p_value", "wilcoxon_pairs",
+    head += ["space_delta_t_cov_pct", "space_delta_t_cov_ci95_pct", "safety_gain", "p_value", "wilcoxon_p_value", "wilcoxon_pairs",
              "no_more_contacts_frac", "pairs_with_contact", "pairs", "flagged_pairs"]
     out = [head]
     for ds in doc["datasets"]:
@@ -361,7 +370,7 @@ def csv_rows(doc: dict) -> list[list]:
                 line += ([c["contact_rate"]["mean"], c["contact_rate"]["ci95"], c["t_cov"]["mean"],
                           c["path_per_area"]["mean"], c["runs"], c["censored"], c["flagged"]] if c else [""] * 7)
             cmp_ = row["space_vs_frontier"] or {}
-            line += [cmp_.get(k, "") for k in ("delta_t_cov_pct", "gain", "p", "wilcoxon_p", "wilcoxon_pairs",
+            line += [cmp_.get(k, "") for k in ("delta_t_cov_pct", "delta_t_cov_ci95_pct", "gain", "p", "wilcoxon_p", "wilcoxon_pairs",
                                                 "no_more_contacts", "pairs_with_contact", "pairs", "flagged_pairs")]
             out.append(["" if v is None else v for v in line])
     return out
