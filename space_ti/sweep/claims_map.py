@@ -249,7 +249,7 @@ class PathSplit:
     within: int                               # points whose path spread is within claim 7's bound
     spread: tuple[float, str, float]          # the lowest path spread, its point, and the median
     t_cov: tuple[float, float] | None         # the coverage times' spread: lowest and median over the points
-    distance: tuple[float, float] | None      # the distances' a tick spread: lowest and median
+    distance: tuple[float, float] | None      # the spread of the distances a tick: lowest and median
     longest: dict[str, int]                   # method -> points where its path per covered area is the longest
 
 
