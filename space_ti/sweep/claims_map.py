@@ -28,6 +28,7 @@ from __future__ import annotations
 
 import math
 import statistics
+from collections import Counter
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -266,16 +267,15 @@ def path_split(points: list[PointClaims]) -> list[PathSplit]:
     out = []
     for (source, dataset, n), checks in groups.items():
         lowest = min(checks, key=lambda pc: pc[1]["spread"])
-        longest: dict[str, int] = {}
-        for _, c in checks:
-            longest[c["longest"]] = longest.get(c["longest"], 0) + 1
+        longest = Counter(c["longest"] for _, c in checks)
         out.append(PathSplit(source, dataset, n, len(checks), sum(c["spread"] <= PATH_SPREAD for _, c in checks),
                              (lowest[1]["spread"], lowest[0], statistics.median(c["spread"] for _, c in checks)),
                              _low_median([c["t_cov_spread"] for _, c in checks if c["t_cov_spread"] is not None]),
                              _low_median([c["distance_spread"] for _, c in checks
                                           if c["distance_spread"] is not None]),
-                             dict(sorted(longest.items(), key=lambda kv: -kv[1]))))
-    return sorted(out, key=lambda s: (list(dict.fromkeys(p.source for p in points)).index(s.source), s.dataset, s.N))
+                             dict(longest.most_common())))
+    sources = list(dict.fromkeys(p.source for p in points))
+    return sorted(out, key=lambda s: (sources.index(s.source), s.dataset, s.N))
 
 
 def path_markdown(splits: list[PathSplit], labels: dict[str, str]) -> str:

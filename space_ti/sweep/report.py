@@ -234,6 +234,16 @@ def _notes() -> list[str]:
 
 
 
+def _method_means(ds: dict, key: str, scale: float) -> list[str]:
+    """A table of each method's mean `key` (times `scale`) per N of the dataset."""
+    methods = ds["methods"]
+    lines = ["| N | " + " | ".join(LABELS.get(m, m) for m in methods) + " |", "|" + "---:|" * (len(methods) + 1)]
+    for row in ds["rows"]:
+        vals = [_num(scale * row["methods"][m][key]["mean"], 2) if m in row["methods"] else "--" for m in methods]
+        lines.append(f"| {row['N']} | " + " | ".join(vals) + " |")
+    return lines
+
+
 def markdown(doc: dict) -> str:
     lines = ["# Table I: contact rate and SPACE's efficiency and safety", ""]
     if left_out_text(doc.get("left_out", {})):
@@ -251,18 +261,10 @@ def markdown(doc: dict) -> str:
             cells = [str(row["N"])] + _cells(row, methods, lambda s: f"**{s}**", " ± ") + _space_cells(row)
             lines.append("| " + " | ".join(cells + [_share(row, "censored"), _share(row, "flagged")]) + " |")
         lines += ["", f"Path length per covered area (m/m²), {ds['dataset']}:", ""]
-        lines += ["| N | " + " | ".join(LABELS.get(m, m) for m in methods) + " |", "|" + "---:|" * (len(methods) + 1)]
-        for row in ds["rows"]:
-            vals = [_num(row["methods"][m]["path_per_area"]["mean"], 2) if m in row["methods"] else "--"
-                    for m in methods]
-            lines.append(f"| {row['N']} | " + " | ".join(vals) + " |")
+        lines += _method_means(ds, "path_per_area", 1.0)
         lines += ["", f"Distance a robot moves in a tick to T_cov (mm), {ds['dataset']}: path per covered area is N x "
                       "T_cov x this / area.", ""]
-        lines += ["| N | " + " | ".join(LABELS.get(m, m) for m in methods) + " |", "|" + "---:|" * (len(methods) + 1)]
-        for row in ds["rows"]:
-            vals = [_num(1000 * row["methods"][m]["distance_per_tick"]["mean"], 2) if m in row["methods"] else "--"
-                    for m in methods]
-            lines.append(f"| {row['N']} | " + " | ".join(vals) + " |")
+        lines += _method_means(ds, "distance_per_tick", 1000.0)
         lines.append("")
     lines += ["Notes:", ""] + [f"- {n}" for n in _notes()] + [""]
     if doc.get("paper"):
@@ -359,8 +361,8 @@ def csv_rows(doc: dict) -> list[list]:
     for m in methods:
         head += [f"{m}_contact_rate", f"{m}_contact_rate_ci95", f"{m}_t_cov", f"{m}_path_per_area", f"{m}_runs",
                  f"{m}_censored", f"{m}_flagged"]
-    head += ["space_delta_t_cov_pct", "space_delta_t_cov_ci95_pct", "safety_gain", "p_value", "wilcoxon_p_value", "wilcoxon_pairs",
-             "no_more_contacts_frac", "pairs_with_contact", "pairs", "flagged_pairs"]
+    head += ["space_delta_t_cov_pct", "space_delta_t_cov_ci95_pct", "safety_gain", "p_value", "wilcoxon_p_value",
+             "wilcoxon_pairs", "no_more_contacts_frac", "pairs_with_contact", "pairs", "flagged_pairs"]
     out = [head]
     for ds in doc["datasets"]:
         for row in ds["rows"]:
@@ -370,8 +372,9 @@ def csv_rows(doc: dict) -> list[list]:
                 line += ([c["contact_rate"]["mean"], c["contact_rate"]["ci95"], c["t_cov"]["mean"],
                           c["path_per_area"]["mean"], c["runs"], c["censored"], c["flagged"]] if c else [""] * 7)
             cmp_ = row["space_vs_frontier"] or {}
-            line += [cmp_.get(k, "") for k in ("delta_t_cov_pct", "delta_t_cov_ci95_pct", "gain", "p", "wilcoxon_p", "wilcoxon_pairs",
-                                                "no_more_contacts", "pairs_with_contact", "pairs", "flagged_pairs")]
+            line += [cmp_.get(k, "") for k in ("delta_t_cov_pct", "delta_t_cov_ci95_pct", "gain", "p", "wilcoxon_p",
+                                                "wilcoxon_pairs", "no_more_contacts", "pairs_with_contact", "pairs",
+                                                "flagged_pairs")]
             out.append(["" if v is None else v for v in line])
     return out
 
