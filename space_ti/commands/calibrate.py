@@ -39,6 +39,9 @@ def register(sub) -> None:
     p.add_argument("--robots", type=positive_ints, metavar="N,N,..",
                    help="the swarm sizes of the sample (default: every size of the presets; --quick "
                         + ",".join(map(str, QUICK_ROBOTS)) + ")")
+    p.add_argument("--fit-half", choices=("train", "test"), default="train",
+                   help="the half of each preset's maps the fit runs on; the other half scores it (default train: "
+                        "the maps at even positions by area; test, the second fold of a two-fold cross-validation)")
     add_box_args(p)
     add_sample_args(p, "default: all of it")
     p.set_defaults(func=main)
@@ -51,7 +54,7 @@ def main(args) -> int:
     from space_ti.sweep import bounds
     from space_ti.sweep.calibrate import Calibration, start_point, summary_comments, write_calibrated
     from space_ti.sweep.claims import ALL_CLAIMS, claim_ids
-    from space_ti.sweep.points import Planner
+    from space_ti.sweep.points import Planner, other_half
     from space_ti.sweep.runner import default_workers
     from space_ti.sweep.table1 import read_paper
 
@@ -60,7 +63,8 @@ def main(args) -> int:
     claims = None if args.claims is None else claim_ids(args.claims)
     if claims == ALL_CLAIMS:   # all seven listed is the plain search, and resumes it
         claims = None
-    kind = ("-claims" if args.target == "claims" else "") + ("" if claims is None else "-" + "-".join(claims))
+    kind = (("-claims" if args.target == "claims" else "") + ("" if claims is None else "-" + "-".join(claims))
+            + ("" if args.fit_half == "train" else "-fit-" + args.fit_half))
     out_name = args.out or "calibrate" + kind + ("-quick" if args.quick else "")
     in_out = args.config_out is None and args.target == "claims"   # written into the output folder, made below
     config_out = None if in_out else check_output(args.config_out or str(DEFAULT_OUT), (".toml",),
@@ -71,7 +75,8 @@ def main(args) -> int:
     paper_path = paper_table(args.paper, folder)
     paper = read_paper(paper_path)
     sample = sample_from(args, None, 2, args.robots or (QUICK_ROBOTS if args.quick else None))
-    train, test = Planner(sample, folder), Planner(sample.for_half("test"), folder)
+    train = Planner(sample.for_half(args.fit_half), folder)
+    test = Planner(sample.for_half(other_half(args.fit_half)), folder)
     trials = args.trials or (QUICK_TRIALS if args.quick else 100)
     out = output_folder(out_name)
     if in_out:

@@ -8,7 +8,8 @@ equal configurations) is run and stored once.
 
 The maps of each preset are split once, by a fixed rule: sorted by area as the presets list them, the maps
 at even positions (first, third, ...) are the training half, those at odd positions the test half, so both
-halves span the sizes. A sample takes `maps` of a half at evenly spaced positions.
+halves span the sizes. A sample takes `maps` of a half at evenly spaced positions. A calibration fits one half
+and scores the other; fitting each in turn is a two-fold cross-validation.
 """
 
 from __future__ import annotations
@@ -31,6 +32,10 @@ _TABLES = """
 CREATE TABLE IF NOT EXISTS points (point TEXT PRIMARY KEY NOT NULL, role TEXT NOT NULL, params TEXT NOT NULL);
 CREATE TABLE IF NOT EXISTS point_runs (point TEXT NOT NULL, key TEXT NOT NULL, PRIMARY KEY (point, key));
 """
+
+
+def other_half(half: str) -> str:
+    return HALVES[1 - HALVES.index(half)]
 
 
 def half_of(specs: list[str], half: str) -> list[str]:
