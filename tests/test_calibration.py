@@ -349,6 +349,21 @@ def test_a_killed_calibration_resumes_with_its_stored_trials(tmp_path):
     assert not (tmp_path / "t42.toml").exists()
 
 
+def test_a_fit_of_the_test_half_is_scored_on_the_training_half(tmp_path):
+    """--fit-half test swaps the halves' roles (a second fold), and its study is not resumed as the first fold's."""
+    (tmp_path / "tiny.toml").write_text(TINY)
+    (tmp_path / "table1.csv").write_text(PAPER)
+    args = ["calibrate", "--preset", "tiny.toml", "--paper", "table1.csv", "--params", "w_n", "--seeds", "1",
+            "--trials", "1", "--workers", "1", "--quiet", "-o", "fold2", "--config-out", "fold2.toml"]
+    res = cli(*args, "--fit-half", "test", cwd=tmp_path)
+    assert res.returncode == 0, res.stderr
+    text = (tmp_path / "fold2.toml").read_text()
+    assert "# training maps:\n#   HouseExpo: procedural:2\n# test maps:\n#   HouseExpo: procedural:1\n" in text, text
+    assert '"half": "test"' in text, text
+    one_line_error(cli(*args, cwd=tmp_path), "holds a calibration with another box, sample, seed, target")
+    assert (tmp_path / "fold2.toml").read_text() == text, "a refused calibration leaves the written file alone"
+
+
 def test_a_claims_search_writes_its_best_point_into_its_folder_and_starts_from_given_points(tmp_path):
     """--target claims on a sample too small to decide any claim: every trial misses by the cap, so the mechanics
     show alone: the --start point is asked right after the defaults, the best set goes to best.toml in the
