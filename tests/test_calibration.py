@@ -214,6 +214,34 @@ def test_the_path_split_gives_claim_7s_spread_beside_its_two_factors_per_dataset
     assert "| A | 256 | 3 | 0 | 7.0 % at p1 | 9.0 % | 1.0 / 2.0 % | 8.0 / 9.0 % | frontier 2, mmpf 1 |" in text
 
 
+def test_the_coverage_fall_sets_each_methods_fall_from_the_smallest_swarm_beside_table_ones(tmp_path):
+    from space_ti.sweep.claims_map import PointClaims, coverage_fall, coverage_markdown
+    from space_ti.sweep.table1 import read_paper
+
+    points = [PointClaims("db", "p0", {}, {}, t_cov=(("A", 16, 2000.0, 1800.0), ("A", 64, 1000.0, 1200.0))),
+              PointClaims("db", "p1", {}, {}, t_cov=(("A", 16, 1500.0, 1650.0), ("A", 64, 1200.0, 1100.0),
+                                                    ("A", 256, 1000.0, 1000.0))),
+              PointClaims("db", "p2", {}, {}, t_cov=(("A", 64, 900.0, 900.0), ("A", 256, 450.0, 600.0)))]
+    (tmp_path / "table1.csv").write_text(
+        "dataset,robots,frontier,mmpf,alloc,lane,space,space_t_cov_ticks,space_delta_t_cov_percent\n"
+        "A,16,0,0,0,0,0,1500,-25\nA,64,0,0,0,0,0,1000,25\n")
+    falls = coverage_fall(points, read_paper(tmp_path / "table1.csv"))
+    assert [(c.small, c.N, c.points) for c in falls] == [(16, 64, 2), (16, 256, 1), (64, 256, 1)], \
+        "each point falls from its own smallest swarm"
+    to64, to256, from64 = falls
+    assert to64.frontier == (1.25, pytest.approx(1.625), 2.0, "p0")
+    assert to64.space == (1.5, 1.5, 1.5, "p1") and to256.space[:3] == (1.65, 1.65, 1.65)
+    assert to64.delta == (pytest.approx(-10.0), pytest.approx(0.0), pytest.approx(10.0), "p0"), \
+        "Δ at N = 16, the point of the lowest"
+    assert to64.paper == (pytest.approx(2000 / 800), pytest.approx(1.5), pytest.approx(-25.0)), \
+        "Table I's frontier is SPACE over 1 + Δ/100: 2000 ticks at 16, 800 at 64"
+    assert to256.paper is None and from64.frontier[:3] == (2.0, 2.0, 2.0), "no Table I row at N = 256"
+    assert coverage_fall(points)[0].paper is None
+    text = coverage_markdown(falls, {"db": "db: 3 points"})
+    assert "| A | 16 | 64 | 2 | 1.25 / 1.62 / 2.00 | p0 | 1.50 / 1.50 / 1.50 | -10.0 / +0.0 / +10.0 % | p0 | " \
+           "2.50, 1.50, -25 % |" in text, text
+
+
 def test_the_table_one_summary_finds_whether_the_datasets_rate_factors_come_within_2x_together():
     from space_ti.sweep.claims_map import PointClaims, table1_summary
 

@@ -22,6 +22,10 @@ where both are within 2x.
 Claim 7's spread of path per covered area is split at every point into its two factors (path per covered area
 is N x T_cov x the distance a robot moves in a tick / area): the spread of the five methods' coverage times
 and that of their distances a tick, with the method of the longest path, per dataset and N.
+
+Claim 4 asks SPACE to be faster than frontier at N = 16 on the homes, where Table I has it 38 % faster. How far
+each method's coverage time falls from the sample's smallest swarm to each larger one, and Δ at the smallest,
+are given over the points beside the paper's (its frontier coverage time is SPACE's over 1 + Δ/100).
 """
 
 from __future__ import annotations
@@ -37,12 +41,13 @@ from space_ti.io import atomic_path, save_figure, write_csv
 from space_ti.sweep.bounds import BOUNDS
 from space_ti.sweep.claims import MEASURES, PATH_SPREAD, TEXTS, check_claims
 from space_ti.sweep.points import point_rows, stored_points
-from space_ti.sweep.report import build
+from space_ti.sweep.report import BASELINE, OURS, build
 from space_ti.sweep.table1 import comparison
 
 ROLES = ("morris", "trial")
-OUTPUTS = ("claims_map.md", "claims_map.csv", "claims_map_nearest.csv", "claims_map_path.csv", "claims_map.png",
-           "claims_map.pdf", "claims_map_tradeoff.png", "claims_map_tradeoff.pdf")
+OUTPUTS = ("claims_map.md", "claims_map.csv", "claims_map_nearest.csv", "claims_map_path.csv",
+           "claims_map_coverage.csv", "claims_map.png", "claims_map.pdf", "claims_map_tradeoff.png",
+           "claims_map_tradeoff.pdf")
 # The trade-off figure's panels, (claim across, claim up): coverage time (4) against safety (2, 5), travel (7)
 # against claim 2's gain.
 TRADEOFF = (("4", "2"), ("4", "5"), ("7", "2"))
@@ -60,6 +65,7 @@ class PointClaims:
     table1: dict | None = None   # against the paper's Table I: {"rms", "bound", "bias": {dataset: mean log-ratio}}
     paths: tuple = ()            # claim 7's decided checks: {"dataset", "N", "spread", "t_cov_spread",
                                  # "distance_spread" (None where unknown), "longest": method}
+    t_cov: tuple = ()            # (dataset, N, frontier's mean T_cov, SPACE's) where the point has both
 
 
 def _path_check(check: dict) -> dict:
@@ -67,6 +73,16 @@ def _path_check(check: dict) -> dict:
     return {"dataset": check["dataset"], "N": check["N"], "spread": check["spread"],
             "t_cov_spread": check.get("t_cov_spread"), "distance_spread": check.get("distance_spread"),
             "longest": max(paths, key=paths.get)}
+
+
+def _coverage_times(report: dict) -> tuple:
+    out = []
+    for ds in report["datasets"]:
+        for row in ds["rows"]:
+            means = [row["methods"].get(m, {}).get("t_cov", {}).get("mean") for m in (BASELINE, OURS)]
+            if None not in means:
+                out.append((ds["dataset"], row["N"], *means))
+    return tuple(out)
 
 
 def table1_score(rows: list[dict], paper: list) -> dict | None:
@@ -92,12 +108,13 @@ def point_claims(db: str | Path, paper: list | None = None) -> tuple[list[PointC
         if not rows:
             incomplete += 1
             continue
-        claims = check_claims(build(rows))
+        report = build(rows)
+        claims = check_claims(report)
         path_checks = next(c.checks for c in claims if c.id == "7")
         out.append(PointClaims(str(db), name, params, {c.id: c.holds for c in claims},
                                {c.id: MEASURES[c.id].worst(c) for c in claims},
                                None if paper is None else table1_score(rows, paper),
-                               tuple(_path_check(c) for c in path_checks if "spread" in c)))
+                               tuple(_path_check(c) for c in path_checks if "spread" in c), _coverage_times(report)))
     return out, incomplete
 
 
@@ -302,6 +319,86 @@ def path_markdown(splits: list[PathSplit], labels: dict[str, str]) -> str:
     return "\n".join(lines)
 
 
+@dataclass(frozen=True)
+class CoverageFall:
+    source: str
+    dataset: str
+    small: int                                 # the smallest swarm of the points' sample
+    N: int
+    points: int
+    frontier: tuple[float, float, float, str]  # T_cov(small) / T_cov(N): lowest, median, highest, its point
+    space: tuple[float, float, float, str]
+    delta: tuple[float, float, float, str]     # Δ at the smallest swarm, %: lowest (its point), median, highest
+    paper: tuple[float, float, float] | None   # Table I's frontier and SPACE fall and its Δ at `small`
+
+
+def _spread3(values: list[tuple[float, str]], at_lowest: bool = False) -> tuple[float, float, float, str]:
+    ordered = sorted(values)
+    return (ordered[0][0], statistics.median(v for v, _ in ordered), ordered[-1][0],
+            ordered[0][1] if at_lowest else ordered[-1][1])
+
+
+def paper_fall(paper: list, dataset: str, small: int, n: int) -> tuple[float, float, float] | None:
+    """Table I's fall of frontier's and SPACE's coverage time from `small` robots to `n`, and its Δ (%) at
+    `small`; frontier's coverage time is SPACE's over 1 + Δ/100."""
+    cell = {(c.robots, c.what): c.value for c in paper if c.dataset == dataset}
+    try:
+        space = {k: cell[(k, "t_cov")] for k in (small, n)}
+        frontier = {k: space[k] / cell[(k, "delta")] for k in (small, n)}
+    except KeyError:
+        return None
+    return frontier[small] / frontier[n], space[small] / space[n], 100 * (cell[(small, "delta")] - 1)
+
+
+def coverage_fall(points: list[PointClaims], paper: list | None = None) -> list[CoverageFall]:
+    """Per source and dataset, how far frontier's and SPACE's mean coverage times fall from the smallest
+    swarm of each point to every larger one, and Δ at the smallest, over the points."""
+    groups: dict[tuple, list[tuple[str, float, float, float]]] = {}
+    for p in points:
+        by_ds: dict[str, dict[int, tuple[float, float]]] = {}
+        for ds, n, frontier, space in p.t_cov:
+            by_ds.setdefault(ds, {})[n] = (frontier, space)
+        for ds, times in by_ds.items():
+            small = min(times)
+            f0, s0 = times[small]
+            for n, (f, s) in times.items():
+                if n != small:
+                    groups.setdefault((p.source, ds, small, n), []).append((p.point, f0 / f, s0 / s,
+                                                                           100 * (s0 / f0 - 1)))
+    out = []
+    for (source, ds, small, n), rows in groups.items():
+        out.append(CoverageFall(source, ds, small, n, len(rows), _spread3([(f, pt) for pt, f, _, _ in rows]),
+                                _spread3([(s, pt) for pt, _, s, _ in rows]),
+                                _spread3([(d, pt) for pt, _, _, d in rows], at_lowest=True),
+                                None if paper is None else paper_fall(paper, ds, small, n)))
+    sources = list(dict.fromkeys(p.source for p in points))
+    return sorted(out, key=lambda c: (sources.index(c.source), c.dataset, c.small, c.N))
+
+
+def coverage_markdown(falls: list[CoverageFall], labels: dict[str, str]) -> str:
+    def span(t, fmt):
+        return f"{t[0]:{fmt}} / {t[1]:{fmt}} / {t[2]:{fmt}}"
+
+    lines = ["# Claim 4 at small N: how coverage time falls as the swarm grows", "",
+             "Per dataset, over the points: frontier's and SPACE's mean coverage time at the sample's smallest "
+             "swarm over that at each larger N (lowest / median / highest, and the point of the highest), and Δ at "
+             "the smallest swarm (SPACE's mean over frontier's, lowest / median / highest, and the point of the "
+             "lowest), beside Table I's, whose frontier coverage time is SPACE's over 1 + Δ/100.", ""]
+    for source in dict.fromkeys(c.source for c in falls):
+        lines += [f"## {labels[source]}", "",
+                  "| dataset | from N | to N | points | frontier's fall | highest at | SPACE's fall | Δ at the "
+                  "smallest N | lowest at | Table I: frontier's fall, SPACE's, Δ |",
+                  "|---|---:|---:|---:|---|---|---|---|---|---|"]
+        for c in falls:
+            if c.source == source:
+                paper = "--" if c.paper is None else f"{c.paper[0]:.2f}, {c.paper[1]:.2f}, {c.paper[2]:+.0f} %"
+                lines.append(f"| {c.dataset} | {c.small} | {c.N} | {c.points} | {span(c.frontier, '.2f')} | "
+                             f"{c.frontier[3]} | {span(c.space, '.2f')} | {span(c.delta, '+.1f')} % | "
+                             f"{c.delta[3]} | {paper} |")
+        lines.append("")
+    return "\n".join(lines)
+
+
 def _nearest(s: ClaimSummary) -> str:
     m = MEASURES[s.claim]
     if s.nearest is None:
@@ -410,13 +507,15 @@ def tradeoff_figure(points: list[PointClaims], labels: dict[str, str]):
 
 
 def write_outputs(out_dir: Path, summaries: list[ClaimSummary], labels: dict[str, str],
-                  points: list[PointClaims], table1: list[Table1Summary] | None = None) -> dict[str, Path]:
+                  points: list[PointClaims], table1: list[Table1Summary] | None = None,
+                  paper: list | None = None) -> dict[str, Path]:
     """The claims map's files; with `table1` (`table1_summary` of the same points) its section of the table
-    and its own CSV and figure too."""
+    and its own CSV and figure too; with `paper` (Table I's cells) its coverage-time falls beside the points'."""
     paths = {name: out_dir / name for name in OUTPUTS + (TABLE1_OUTPUTS if table1 is not None else ())}
     splits = path_split(points)
+    falls = coverage_fall(points, paper)
     text = (markdown(summaries, labels) + ("" if table1 is None else "\n" + table1_markdown(table1, labels))
-            + "\n" + path_markdown(splits, labels))
+            + "\n" + path_markdown(splits, labels) + "\n" + coverage_markdown(falls, labels))
     with atomic_path(paths["claims_map.md"]) as tmp:
         tmp.write_text(text, encoding="utf-8")
     write_csv(paths["claims_map.csv"], [["source", "claim", "points_decided", "holds_share", "parameter",
@@ -432,6 +531,13 @@ def write_outputs(out_dir: Path, summaries: list[ClaimSummary], labels: dict[str
                                               "lowest_distance_spread", "median_distance_spread", "longest_path"]]
               + [[s.source, s.dataset, s.N, s.points, s.within, *s.spread, *(s.t_cov or ("", "")),
                   *(s.distance or ("", "")), " ".join(f"{m}:{k}" for m, k in s.longest.items())] for s in splits])
+    write_csv(paths["claims_map_coverage.csv"],
+              [["source", "dataset", "from_N", "to_N", "points",
+                *(f"{who}_fall_{stat}" for who in ("frontier", "space") for stat in ("lowest", "median", "highest")),
+                "frontier_fall_highest_point", "delta_pct_lowest", "delta_pct_median", "delta_pct_highest",
+                "delta_pct_lowest_point", "paper_frontier_fall", "paper_space_fall", "paper_delta_pct"]]
+              + [[c.source, c.dataset, c.small, c.N, c.points, *c.frontier[:3], *c.space[:3], c.frontier[3],
+                  *c.delta, *(c.paper or ("", "", ""))] for c in falls])
     save_figure(figure(summaries, labels), paths["claims_map.png"], paths["claims_map.pdf"])
     save_figure(tradeoff_figure(points, labels), paths["claims_map_tradeoff.png"], paths["claims_map_tradeoff.pdf"])
     if table1 is not None:
