@@ -120,7 +120,8 @@ def test_the_report_sets_table_one_beside_the_papers_with_the_calibrations_loss(
     assert doc["loss"] == pytest.approx(expected.value) and doc["cells"] == 5
     assert doc["within_2x"] == 3  # SPACE's rate, its T_cov and Δ; frontier is 10x, MMPF 26x under
     text = (tmp_path / "rep" / "table1.md").read_text()
-    assert "| 64 | 0.460 / 0.046 | 0.000 / 0.013 | -- | -- | 0.003 / 0.003 | 880 / 870 | +10% / +2% |" in text
+    assert "| 64 | 0.460 / 0.046 | 0.000 / 0.013 | -- | -- | 0.003 / 0.003 | 880 / 870 | +10% / +2% | 800 / 853 |" \
+        in text, "frontier's coverage time is SPACE's over 1 + Δ/100, here and in the paper"
     assert f"RMS log-ratio **{expected.rms:.2f}** over 5 cells" in text
     factor = math.exp((math.log(0.46 / 0.046) + math.log(0.0005 / 0.013) + math.log(0.003 / 0.003)) / 3)
     assert doc["rate_bias"]["HouseExpo"]["factor"] == pytest.approx(factor) and doc["rate_bias"]["HouseExpo"]["cells"] == 3

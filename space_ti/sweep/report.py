@@ -299,7 +299,7 @@ def _paper_lines(paper: dict) -> list[str]:
     if "error" in paper:
         return lines + [f"Not compared: {paper['error']}.", ""]
     by_cell = {(t["dataset"], t["N"], t["what"]): t for t in paper["terms"]}
-    head = ["N"] + [LABELS[m] for m in COMPARED_CELLS[:5]] + ["SPACE T_cov", "Δ"]
+    head = ["N"] + [LABELS[m] for m in COMPARED_CELLS[:5]] + ["SPACE T_cov", "Δ", "Front. T_cov"]
     for ds in dict.fromkeys(t["dataset"] for t in paper["terms"]):
         terms = [t for t in paper["terms"] if t["dataset"] == ds]
         rms = math.sqrt(sum(t["log_ratio"] ** 2 for t in terms) / len(terms))
@@ -314,6 +314,9 @@ def _paper_lines(paper: dict) -> list[str]:
                 t = by_cell.get((ds, n, what))
                 cells.append("--" if t is None else
                              f"{_paper_value(what, t['here'])} / {_paper_value(what, t['paper'])}")
+            t_cov, delta = by_cell.get((ds, n, "t_cov")), by_cell.get((ds, n, "delta"))
+            cells.append("--" if t_cov is None or delta is None else
+                         f"{t_cov['here'] / delta['here']:.0f} / {t_cov['paper'] / delta['paper']:.0f}")
             lines.append("| " + " | ".join(cells) + " |")
         lines.append("")
     lines += [f"Both datasets: RMS log-ratio **{paper['rms_log_ratio']:.2f}** over {counted(paper['cells'], 'cell')} "
@@ -322,7 +325,9 @@ def _paper_lines(paper: dict) -> list[str]:
               + (f"; the datasets' rate factors alone keep it at or above {paper['bias_bound']:.2f}"
                  if paper["rate_bias"] else "") + f". Rates below {paper['rate_floor']} count "
               f"as {paper['rate_floor']} (Table I prints 0.000); Δ enters as the ratio of mean coverage times "
-              f"over all runs, so it can differ slightly from the paired Δ above. Source: {paper['source']}.", ""]
+              f"over all runs, so it can differ slightly from the paired Δ above. Front. T_cov, not a cell of the "
+              f"loss: frontier's mean coverage time, SPACE's over 1 + Δ/100 (the paper's from its Δ, which Table I "
+              f"rounds to a percent, so within about 1 %). Source: {paper['source']}.", ""]
     return lines
 
 
