@@ -295,28 +295,36 @@ def path_split(points: list[PointClaims]) -> list[PathSplit]:
     return sorted(out, key=lambda s: (sources.index(s.source), s.dataset, s.N))
 
 
+def _per_source(title: str, intro: str, items: list, labels: dict[str, str], head: list[str], align: str,
+                row) -> str:
+    """A section of claims_map.md: its title and intro, then per source a table of `row(item)` lines under the
+    column names `head`, aligned by `align` ('l' or 'r' a column)."""
+    lines = [f"# {title}", "", intro, ""]
+    for source in dict.fromkeys(item.source for item in items):
+        lines += [f"## {labels[source]}", "", "| " + " | ".join(head) + " |",
+                  "|" + "".join("---|" if a == "l" else "---:|" for a in align)]
+        lines += [row(item) for item in items if item.source == source]
+        lines.append("")
+    return "\n".join(lines)
+
+
 def path_markdown(splits: list[PathSplit], labels: dict[str, str]) -> str:
     def pct(pair):
         return "--" if pair is None else f"{100 * pair[0]:.1f} / {100 * pair[1]:.1f} %"
 
-    lines = ["# Claim 7: what spreads the paths", "",
-             "Path per covered area is N x T_cov x the distance a robot moves in a tick / area, so its spread over "
-             "the five methods comes from their coverage times, their distances a tick, or both. Per dataset and N, "
-             "over the points: how many keep the path spread within claim 7's bound, the lowest path spread (at "
-             "which point) and the median, each factor's spread (lowest / median), and how often each method "
-             "has the longest path.", ""]
-    for source in dict.fromkeys(s.source for s in splits):
-        lines += [f"## {labels[source]}", "",
-                  "| dataset | N | points | path spread within bound | lowest path spread | median | T_cov spread | "
-                  "distance a tick spread | longest path |", "|---|---:|---:|---:|---|---:|---:|---:|---|"]
-        for s in splits:
-            if s.source == source:
-                low, at, median = s.spread
-                lines.append(f"| {s.dataset} | {s.N} | {s.points} | {s.within} | {100 * low:.1f} % at {at} | "
-                             f"{100 * median:.1f} % | {pct(s.t_cov)} | {pct(s.distance)} | "
-                             + ", ".join(f"{m} {k}" for m, k in s.longest.items()) + " |")
-        lines.append("")
-    return "\n".join(lines)
+    def row(s: PathSplit) -> str:
+        low, at, median = s.spread
+        return (f"| {s.dataset} | {s.N} | {s.points} | {s.within} | {100 * low:.1f} % at {at} | {100 * median:.1f} % | "
+                f"{pct(s.t_cov)} | {pct(s.distance)} | " + ", ".join(f"{m} {k}" for m, k in s.longest.items()) + " |")
+
+    return _per_source(
+        "Claim 7: what spreads the paths",
+        "Path per covered area is N x T_cov x the distance a robot moves in a tick / area, so its spread over the five "
+        "methods comes from their coverage times, their distances a tick, or both. Per dataset and N, over the points: "
+        "how many keep the path spread within claim 7's bound, the lowest path spread (at which point) and the median, "
+        "each factor's spread (lowest / median), and how often each method has the longest path.",
+        splits, labels, ["dataset", "N", "points", "path spread within bound", "lowest path spread", "median",
+                         "T_cov spread", "distance a tick spread", "longest path"], "lrrrlrrrl", row)
 
 
 @dataclass(frozen=True)
@@ -379,24 +387,19 @@ def coverage_markdown(falls: list[CoverageFall], labels: dict[str, str]) -> str:
     def span(t, fmt):
         return f"{t[0]:{fmt}} / {t[1]:{fmt}} / {t[2]:{fmt}}"
 
-    lines = ["# Claim 4 at small N: how coverage time falls as the swarm grows", "",
-             "Per dataset, over the points: frontier's and SPACE's mean coverage time at the sample's smallest "
-             "swarm over that at each larger N (lowest / median / highest, and the point of the highest), and Δ at "
-             "the smallest swarm (SPACE's mean over frontier's, lowest / median / highest, and the point of the "
-             "lowest), beside Table I's, whose frontier coverage time is SPACE's over 1 + Δ/100.", ""]
-    for source in dict.fromkeys(c.source for c in falls):
-        lines += [f"## {labels[source]}", "",
-                  "| dataset | from N | to N | points | frontier's fall | highest at | SPACE's fall | Δ at the "
-                  "smallest N | lowest at | Table I: frontier's fall, SPACE's, Δ |",
-                  "|---|---:|---:|---:|---|---|---|---|---|---|"]
-        for c in falls:
-            if c.source == source:
-                paper = "--" if c.paper is None else f"{c.paper[0]:.2f}, {c.paper[1]:.2f}, {c.paper[2]:+.0f} %"
-                lines.append(f"| {c.dataset} | {c.small} | {c.N} | {c.points} | {span(c.frontier, '.2f')} | "
-                             f"{c.frontier[3]} | {span(c.space, '.2f')} | {span(c.delta, '+.1f')} % | "
-                             f"{c.delta[3]} | {paper} |")
-        lines.append("")
-    return "\n".join(lines)
+    def row(c: CoverageFall) -> str:
+        paper = "--" if c.paper is None else f"{c.paper[0]:.2f}, {c.paper[1]:.2f}, {c.paper[2]:+.0f} %"
+        return (f"| {c.dataset} | {c.small} | {c.N} | {c.points} | {span(c.frontier, '.2f')} | {c.frontier[3]} | "
+                f"{span(c.space, '.2f')} | {span(c.delta, '+.1f')} % | {c.delta[3]} | {paper} |")
+
+    return _per_source(
+        "Claim 4 at small N: how coverage time falls as the swarm grows",
+        "Per dataset, over the points: frontier's and SPACE's mean coverage time at the sample's smallest swarm over "
+        "that at each larger N (lowest / median / highest, and the point of the highest), and Δ at the smallest "
+        "swarm (SPACE's mean over frontier's, lowest / median / highest, and the point of the lowest), beside Table "
+        "I's, whose frontier coverage time is SPACE's over 1 + Δ/100.",
+        falls, labels, ["dataset", "from N", "to N", "points", "frontier's fall", "highest at", "SPACE's fall",
+                        "Δ at the smallest N", "lowest at", "Table I: frontier's fall, SPACE's, Δ"], "lrrrllllll", row)
 
 
 def _nearest(s: ClaimSummary) -> str:
