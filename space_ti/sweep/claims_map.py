@@ -334,9 +334,9 @@ class CoverageFall:
     small: int                                 # the smallest swarm of the points' sample
     N: int
     points: int
-    frontier: tuple[float, float, float, str]  # T_cov(small) / T_cov(N): lowest, median, highest, its point
+    frontier: tuple[float, float, float, str]  # T_cov(small) / T_cov(N): lowest, median, highest, the highest's point
     space: tuple[float, float, float, str]
-    delta: tuple[float, float, float, str]     # Δ at the smallest swarm, %: lowest (its point), median, highest
+    delta: tuple[float, float, float, str]     # Δ at the smallest swarm, %: lowest, median, highest, lowest's point
     paper: tuple[float, float, float] | None   # Table I's frontier and SPACE fall and its Δ at `small`
 
 
@@ -399,7 +399,8 @@ def coverage_markdown(falls: list[CoverageFall], labels: dict[str, str]) -> str:
         "swarm (SPACE's mean over frontier's, lowest / median / highest, and the point of the lowest), beside Table "
         "I's, whose frontier coverage time is SPACE's over 1 + Δ/100.",
         falls, labels, ["dataset", "from N", "to N", "points", "frontier's fall", "highest at", "SPACE's fall",
-                        "Δ at the smallest N", "lowest at", "Table I: frontier's fall, SPACE's, Δ"], "lrrrllllll", row)
+                        "Δ at the smallest N", "lowest at", "Table I: frontier's fall, SPACE's, Δ"],
+        "lrrrllllll", row)
 
 
 def _nearest(s: ClaimSummary) -> str:
