@@ -28,7 +28,7 @@ def scatter(st: ti.template(), method: ti.template(), b: ti.i32, t: ti.i32):
     """Seeded start: each robot moves up to gap/2 off its lattice point (so disks still do not overlap)
     and gets a uniform random heading."""
     seed = st.seed[b]
-    gap = st.consts[C.contact_clearance]
+    gap = st.consts[C.start_gap]
     for i in range(st.dims[D_ROBOTS]):
         a = 2.0 * math.pi * uniform(seed, i, 0, STREAM_PLACEMENT)
         r = 0.5 * gap * ti.sqrt(uniform(seed, i, 1, STREAM_PLACEMENT))

@@ -66,9 +66,9 @@ def largest(candidates: list[Measured], k: int) -> list[Measured]:
 
 
 def min_home_m2(cfg: SimConfig = SimConfig()) -> float:
-    """Three times the footprint of 256 robots, (2r + clearance)^2 each: the largest swarm starts on no more
+    """Three times the footprint of 256 robots, (2r + start gap)^2 each: the largest swarm starts on no more
     than a third of the floor."""
-    return 3 * 256 * (2 * cfg.robot_radius + cfg.contact_clearance) ** 2
+    return 3 * 256 * (2 * cfg.robot_radius + cfg.start_gap) ** 2
 
 
 def houseexpo_candidates(measured: list[Measured]) -> list[Measured]:

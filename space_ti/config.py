@@ -56,6 +56,9 @@ class SharedConfig:
     door_width: float = _p(0.9, "m", 0.2, 5.0, doc="width of doors carved to join isolated free components")
     contact_clearance: float = _p(0.05, "m", 0.0, 1.0, kernel=True,
                                   doc="a pair is in contact when centres are closer than 2r + this")
+    start_gap: float = _p(0.05, "m", 0.0, 1.0, kernel=True,
+                          doc="free space between neighbouring bodies of the start lattice; each robot then moves "
+                              "up to half of it at random, so bodies never overlap")
     startup_window: float = _p(5.0, "s", 0.0, 1e6, doc="contacts in this first stretch are placement artefacts, not counted")
     coverage_target: float = _p(0.95, "1", 0.0, 1.0, lo_open=True, doc="the coverage that ends a run")
     max_time: float = _p(1500.0, "s", 0.0, 1e7, lo_open=True, doc="a run that has not covered by then is censored")

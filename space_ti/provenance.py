@@ -70,5 +70,5 @@ def planned_scene_hash(plan, config, robots: int, layouts: dict | None = None) -
         if layouts is not None:
             layouts[key] = layout
     start_xy = place_robots(plan.occ, plan.cell, config.robot_radius, robots, layout.start,
-                            gap=config.contact_clearance, name=plan.name)
+                            gap=config.start_gap, name=plan.name)
     return scene_hash(plan, layout, start_xy)

@@ -61,7 +61,7 @@ class Simulation:
                              f"this machine allows")
         self.layout = layout_of(plan, cfg.robot_radius)
         self.start_xy = place_robots(plan.occ, plan.cell, cfg.robot_radius, N, self.layout.start,
-                                     gap=cfg.contact_clearance, name=plan.name)
+                                     gap=cfg.start_gap, name=plan.name)
 
         # SI -> cells and ticks, here and nowhere else.
         bucket = bucket_size(cfg)

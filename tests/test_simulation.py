@@ -184,6 +184,30 @@ def test_too_many_robots_is_a_clear_error(plan):
         Simulation(Scene(plan, "space", 100000), SimConfig(), seed=1)
 
 
+def test_the_start_gap_spaces_the_start_lattice_and_the_contact_clearance_moves_no_robot(plan):
+    """The start lattice's pitch is 2r + start_gap, each robot starts within start_gap / 2 of its point, and
+    what counts as a contact leaves the start alone."""
+    def start(**changes):
+        sim = Simulation(Scene(plan, "space", ROBOTS), SimConfig(**changes), seed=4)
+        out = sim.start_xy.copy(), sim.start_pose()[:, :2].astype(np.float64)
+        sim.close()
+        return out
+
+    def pitch(xy):
+        return np.hypot(*(xy[:, None] - xy[None]).transpose(2, 0, 1))[np.triu_indices(ROBOTS, 1)].min()
+
+    r = SimConfig.robot_radius
+    lattice, placed = start(start_gap=0.2)
+    assert pitch(lattice) == pytest.approx(2 * r + 0.2, abs=1e-9)
+    off = np.hypot(*(placed - lattice).T)
+    assert 0.05 < off.max() <= 0.1 + 1e-5
+    assert pitch(placed) >= 2 * r - 1e-5, "bodies do not overlap at the start"
+    other_clearance = start(start_gap=0.2, contact_clearance=0.09)
+    assert np.array_equal(other_clearance[0], lattice) and np.array_equal(other_clearance[1], placed)
+    tight, _ = start(start_gap=0.01)
+    assert pitch(tight) == pytest.approx(2 * r + 0.01, abs=1e-9)
+
+
 def test_cli_run_writes_results(tmp_path):
     out = tmp_path / "run.json"
     snap = tmp_path / "end.png"

@@ -1,9 +1,7 @@
 """The plausible box of the parameters the paper leaves unstated: the one table that sensitivity screening
 (`space-ti sensitivity`) and calibration (`space-ti calibrate`) search, with why each bound is plausible.
 
-Taichi-free, like `space_ti.config`, so the commands print it and reject bad bounds at once. The start
-spacing of the robots is not a parameter of its own: the start lattice's gap is `contact_clearance`
-(`space_ti.layout.place_robots`), so it moves with that row.
+Taichi-free, like `space_ti.config`, so the commands print it and reject bad bounds at once.
 """
 
 from __future__ import annotations
@@ -32,8 +30,10 @@ class Bound:
 
 # Whole-numbered rows span a multiple of 3, so Morris's four levels (0, 1/3, 2/3, 1 of the range) are whole.
 BOUNDS = (
-    Bound("contact_clearance", 0.01, 0.10, "what counts as a contact (and the start lattice's gap): 1 cm, a touch, "
-          "to 10 cm, a near miss; the paper does not say"),
+    Bound("contact_clearance", 0.01, 0.10, "what counts as a contact: 1 cm, a touch, to 10 cm, a near miss; the "
+          "paper does not say"),
+    Bound("start_gap", 0.01, 0.20, "how tightly the swarm starts clustered: bodies 1 cm apart to 20 cm (about a "
+          "body's width); 256 robots then still fit in the smallest home the presets admit"),
     Bound("startup_window", 2.0, 20.0, "the stretch of placement artefacts left out, from the first 20 ticks to "
           "four times the default"),
     Bound("wheel_speed", 0.1, 0.3, "a cruise from half the default to the foot-bot's 0.3 m/s top speed"),
