@@ -187,7 +187,12 @@ def cspace_mask(occ: np.ndarray, cell: float, radius: float) -> np.ndarray:
 
 
 def start_point(occ: np.ndarray, cspace: np.ndarray) -> tuple[int, int]:
-    """(iy, ix) of the most open robot-feasible cell; ties go to the smallest (iy, ix)."""
+    """(iy, ix) of the most open robot-feasible cell: the greatest clearance (distance to the nearest wall).
+
+    Floorplans drawn on a grid often have equal rooms, so separate places can tie for it; the paper's "most
+    open free region" is then the one with the most room around it: the most configuration-space cells within
+    a geodesic reach of twice the clearance (what lies one clearance beyond the open disk). Remaining ties, and
+    the cells of one place (a ridge of equal clearance along a room), go to the smallest (iy, ix)."""
     if not cspace.any():
         raise SpaceError("map has no free cell where a robot body fits")
     dt = cv2.distanceTransform((occ == 0).astype(np.uint8), cv2.DIST_L2, cv2.DIST_MASK_PRECISE)
@@ -195,8 +200,16 @@ def start_point(occ: np.ndarray, cspace: np.ndarray) -> tuple[int, int]:
     # the last bit (17.464249 against 17.46425 for two equally open cells), which moved the start across
     # the map from one process to the next.
     dt = np.where(cspace, np.round(dt, 3), -1.0)
-    iy, ix = np.unravel_index(int(np.argmax(dt)), dt.shape)
-    return int(iy), int(ix)
+    top = dt == dt.max()
+    places, labels = cv2.connectedComponents(top.astype(np.uint8), connectivity=8)
+    cells = np.flatnonzero(top.ravel())
+    _, first = np.unique(labels.ravel()[cells], return_index=True)
+    firsts = [tuple(int(v) for v in np.unravel_index(int(c), dt.shape)) for c in cells[first]]
+    if len(firsts) == 1:
+        return firsts[0]
+    reach = int(math.floor(2 * dt.max()))
+    room = [int((geodesic_steps(cspace, c, limit=reach) >= 0).sum()) for c in firsts]
+    return firsts[int(np.argmax(room))]
 
 
 def _component_at(mask: np.ndarray, start: tuple[int, int]) -> np.ndarray:
@@ -213,8 +226,8 @@ def reachable_mask(occ: np.ndarray, cell: float, radius: float, start: tuple[int
     return grown & (occ == 0)
 
 
-def geodesic_steps(mask: np.ndarray, start: tuple[int, int]) -> np.ndarray:
-    """4-connected BFS step count from start within mask (-1 where unreachable)."""
+def geodesic_steps(mask: np.ndarray, start: tuple[int, int], limit: int | None = None) -> np.ndarray:
+    """4-connected BFS step count from start within mask (-1 where unreachable, or beyond `limit` steps)."""
     h, w = mask.shape
     flat = mask.ravel()
     dist = np.full(h * w, -1, np.int64)
@@ -222,7 +235,7 @@ def geodesic_steps(mask: np.ndarray, start: tuple[int, int]) -> np.ndarray:
     dist[s] = 0
     front = np.array([s])
     step = 0
-    while front.size:
+    while front.size and (limit is None or step < limit):
         step += 1
         x = front % w
         cand = np.concatenate([front[x > 0] - 1, front[x < w - 1] + 1, front - w, front + w])

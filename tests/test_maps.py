@@ -613,3 +613,34 @@ def test_equally_open_cells_give_the_start_to_the_smallest_index_despite_last_bi
 
     monkeypatch.setattr(layout_mod.cv2, "distanceTransform", noisy)
     assert layout_mod.start_point(occ, cspace) == (2, 2)
+
+
+def _two_equal_rooms(open_side: str) -> np.ndarray:
+    """Two 10 x 10 cell rooms side by side, joined by a door one cell wide, each as open as the other; the
+    one on `open_side` also opens fully onto a hall three cells deep below it."""
+    occ = np.ones((17, 25), np.uint8)
+    occ[1:11, 1:11] = 0
+    occ[1:11, 14:24] = 0
+    occ[5, 11:14] = 0
+    cols = slice(1, 11) if open_side == "left" else slice(14, 24)
+    occ[11:16, cols] = 0
+    occ[13:16, 1:24] = 0
+    return occ
+
+
+def test_of_places_equally_open_the_start_takes_the_one_with_the_most_room_around_it():
+    """A floorplan's equal rooms tie for the greatest clearance; which one the swarm starts in decides how
+    it leaves (a room with one narrow door jams). The start goes to the room that opens onto the hall,
+    whichever side it is on, and with nothing to choose between them to the smallest (iy, ix)."""
+    for side in ("left", "right"):
+        occ = _two_equal_rooms(side)
+        cspace = occ == 0
+        dt = cv2.distanceTransform(cspace.astype(np.uint8), cv2.DIST_L2, cv2.DIST_MASK_PRECISE)
+        left, right = dt[1:11, 1:11].max(), dt[1:11, 14:24].max()
+        assert left == right == dt.max(), "the two rooms are equally open"
+        iy, ix = start_point(occ, cspace)
+        assert iy <= 10 and (ix <= 10 if side == "left" else ix >= 14), (side, iy, ix)
+    occ = np.ones((12, 25), np.uint8)
+    occ[1:11, 1:11] = 0
+    occ[1:11, 14:24] = 0
+    assert start_point(occ, occ == 0) == (5, 5)
