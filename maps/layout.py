@@ -201,7 +201,7 @@ def start_point(occ: np.ndarray, cspace: np.ndarray) -> tuple[int, int]:
     # the map from one process to the next.
     dt = np.where(cspace, np.round(dt, 3), -1.0)
     top = dt == dt.max()
-    places, labels = cv2.connectedComponents(top.astype(np.uint8), connectivity=8)
+    _, labels = cv2.connectedComponents(top.astype(np.uint8), connectivity=8)
     cells = np.flatnonzero(top.ravel())
     _, first = np.unique(labels.ravel()[cells], return_index=True)
     firsts = [tuple(int(v) for v in np.unravel_index(int(c), dt.shape)) for c in cells[first]]
