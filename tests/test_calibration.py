@@ -498,7 +498,7 @@ def test_the_readme_states_the_box_of_the_code():
 
 @pytest.mark.parametrize("name", ["calibrated", "nearest-claims", "nearest-table1", "nearest-table1-pheromone",
                                   "nearest-table1-sparse-start", "nearest-table1-density",
-                                  "nearest-table1-mid-density"])
+                                  "nearest-table1-mid-density", "nearest-table1-mid-density-short-memory"])
 def test_the_shipped_parameter_sets_load_and_lie_in_the_box(name):
     """The sets the README reproduces with are `--config` files inside the plausible box, not presets."""
     from space_ti.config import load_config
