@@ -45,10 +45,11 @@ def check_ticks(ticks: list[int]) -> list[int]:
 
 
 def run_methods(plan, methods: list[str], robots: int, ticks: list[int], seed: int, config,
-                threads: int | None = None, progress: bool = True, workers: int = 1) -> list[MethodRun]:
-    """One run per method, same seed. With `workers` > 1 the rows run at once, each in a spawned worker
-    process of its own with one Taichi thread; a run does not depend on its thread count, so the rows are
-    the same."""
+                threads: int | None = None, progress: bool = True, workers: int = 1,
+                arrived=lambda k, run: None) -> list[MethodRun]:
+    """One run per method, same seed; `arrived(k, run)` hears of row k as it finishes. With `workers` > 1
+    the rows run at once, each in a spawned worker process of its own with one Taichi thread; a run does not
+    depend on its thread count, so the rows are the same."""
     from tqdm import tqdm
 
     from space_ti.scenes import Scene
@@ -70,11 +71,13 @@ def run_methods(plan, methods: list[str], robots: int, ticks: list[int], seed: i
             for k, run in each_in_fresh_worker(run_method, calls, workers):
                 runs[k] = run
                 bar.update(ticks[-1])
+                arrived(k, run)
             return runs
         runs = []
-        for m in methods:
+        for k, m in enumerate(methods):
             bar.set_postfix_str(m)
             runs.append(run_method(plan, m, robots, ticks, seed, config, threads, bar.update))
+            arrived(k, runs[-1])
         return runs
     finally:
         bar.close()
@@ -114,19 +117,23 @@ def ink_per_pass(densities: list[np.ndarray]) -> float:
     return float(np.clip(1 - 0.1 ** (1 / max(busy, 1e-6)), MIN_PER_PASS, MAX_PER_PASS))
 
 
-def panel_images(runs: list[MethodRun], plan, px_per_cell: float, robot_radius: float) -> list[list[np.ndarray]]:
-    """rows x columns RGB panels, all the same size."""
+def path_densities(run: MethodRun, plan, px_per_cell: float) -> list[np.ndarray]:
+    """The ink of every robot's path so far at each of the run's instants, in panel pixels."""
     H, W = plan.occ.shape
-    shape = (max(1, int(round(H * px_per_cell))), max(1, int(round(W * px_per_cell))))
-    densities = []
-    for run in runs:
-        density = np.zeros(shape, np.float32)
-        row, prev = [], 0
-        for t in run.ticks:
-            add_paths(density, run.poses[prev: t + 1], plan.cell, px_per_cell)
-            prev = t
-            row.append(density.copy())
-        densities.append(row)
+    density = np.zeros((max(1, int(round(H * px_per_cell))), max(1, int(round(W * px_per_cell)))), np.float32)
+    row, prev = [], 0
+    for t in run.ticks:
+        add_paths(density, run.poses[prev: t + 1], plan.cell, px_per_cell)
+        prev = t
+        row.append(density.copy())
+    return row
+
+
+def panel_images(runs: list[MethodRun], plan, px_per_cell: float, robot_radius: float,
+                 densities: list[list[np.ndarray]] | None = None) -> list[list[np.ndarray]]:
+    """rows x columns RGB panels, all the same size; `densities`, each run's `path_densities`, if known."""
+    if densities is None:
+        densities = [path_densities(run, plan, px_per_cell) for run in runs]
     per_pass = ink_per_pass([row[-1] for row in densities])
     return [[compose(Picture(plan.occ, plan.cell, known=known, positions=run.poses[t], robot_radius=robot_radius,
                              density=d, ink_per_pass=per_pass, scale_bar=False), px_per_cell)

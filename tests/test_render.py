@@ -195,17 +195,19 @@ def test_runs_capture_the_map_growing_and_the_whole_path(plan, runs):
 
 
 def test_rows_run_in_worker_processes_give_the_same_figure(plan, runs, tmp_path):
-    from space_ti.render.trajectories import panel_images, run_methods, save_grid
+    from space_ti.render.trajectories import panel_images, path_densities, run_methods, save_grid
 
+    ppc = 200 / plan.occ.shape[1]
+    inked: dict = {}  # the figure command inks each row as it arrives, while the other rows run
     parallel = run_methods(plan, ["frontier", "space"], ROBOTS, [20, 60, 100], 1, CONFIG, progress=False,
-                           workers=2)
+                           workers=2, arrived=lambda k, run: inked.setdefault(k, path_densities(run, plan, ppc)))
+    assert sorted(inked) == [0, 1]
     for a, b in zip(runs, parallel):
         assert a.method == b.method and a.coverage == b.coverage
         assert np.array_equal(a.poses, b.poses) and all(np.array_equal(x, y) for x, y in zip(a.known, b.known))
-    ppc = 200 / plan.occ.shape[1]
     images = []
-    for name, rows in (("serial", runs), ("parallel", parallel)):
-        save_grid(panel_images(rows, plan, ppc, CONFIG.robot_radius), ["Frontier", "SPACE"],
+    for name, rows, densities in (("serial", runs, None), ("parallel", parallel, [inked[0], inked[1]])):
+        save_grid(panel_images(rows, plan, ppc, CONFIG.robot_radius, densities), ["Frontier", "SPACE"],
                   ["t = 20", "t = 60", "t = 100"], tmp_path / f"{name}.png", ppc / plan.cell)
         images.append(cv2.imread(str(tmp_path / f"{name}.png")))
     assert images[0].shape == images[1].shape and np.array_equal(images[0], images[1])

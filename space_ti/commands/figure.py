@@ -77,8 +77,8 @@ def resolve_preset(args):
 def main(args) -> int:
     from space_ti.config import SimConfig, load_config, parse_assignments, parse_list
     from space_ti.io import check_output
-    from space_ti.render.trajectories import (DISPLAY, FIGURE_SUFFIXES, check_ticks, panel_images, run_methods,
-                                              save_grid)
+    from space_ti.render.trajectories import (DISPLAY, FIGURE_SUFFIXES, check_ticks, panel_images, path_densities,
+                                              run_methods, save_grid)
     from space_ti.scenes import make_plan
     from space_ti.sweep.runner import default_workers
 
@@ -120,14 +120,17 @@ def main(args) -> int:
     if not width_in > 0:
         raise SpaceError(f"--width-in: must be positive, got {width_in}")
     t0 = time.perf_counter()
-    runs = run_methods(plan, methods, robots, ticks, seed, config, args.threads,
-                       workers=args.workers or default_workers())
-    t1 = time.perf_counter()
     ppc = panel_width / plan.occ.shape[1]
-    grid = panel_images(runs, plan, ppc, config.robot_radius)
+    # A row's ink is drawn as it arrives, while the workers simulate the others.
+    densities: list = [None] * len(methods)
+    runs = run_methods(plan, methods, robots, ticks, seed, config, args.threads,
+                       workers=args.workers or default_workers(),
+                       arrived=lambda k, run: densities.__setitem__(k, path_densities(run, plan, ppc)))
+    t1 = time.perf_counter()
+    grid = panel_images(runs, plan, ppc, config.robot_radius, densities)
     lay = save_grid(grid, [DISPLAY.get(m, m) for m in methods], [f"t = {t}" for t in ticks], args.out,
                     ppc / plan.cell, width_in)
     t2 = time.perf_counter()
     print(f"wrote {args.out}: {len(methods)} x {len(ticks)} panels, {lay.width_px} x {lay.height_px} px "
-          f"({width_in:g} in at {lay.dpi:.0f} dpi); simulated in {t1 - t0:.1f} s, drawn in {t2 - t1:.1f} s")
+          f"({width_in:g} in at {lay.dpi:.0f} dpi); simulated in {t1 - t0:.1f} s (paths inked meanwhile), drawn in {t2 - t1:.1f} s")
     return 0
