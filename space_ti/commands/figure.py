@@ -132,5 +132,6 @@ def main(args) -> int:
                     ppc / plan.cell, width_in)
     t2 = time.perf_counter()
     print(f"wrote {args.out}: {len(methods)} x {len(ticks)} panels, {lay.width_px} x {lay.height_px} px "
-          f"({width_in:g} in at {lay.dpi:.0f} dpi); simulated in {t1 - t0:.1f} s (paths inked meanwhile), drawn in {t2 - t1:.1f} s")
+          f"({width_in:g} in at {lay.dpi:.0f} dpi); simulated in {t1 - t0:.1f} s (paths inked meanwhile), "
+          f"drawn in {t2 - t1:.1f} s")
     return 0
