@@ -229,7 +229,7 @@ def spawn(spec: dict, env: dict | None = None) -> dict:
 
 
 # ---------------------------------------------------------------------------------------------- suite
-def suite(quick: bool, log=print) -> dict:
+def suite(quick: bool, log=print, baseline_python: str | None = None) -> dict:
     seconds = 0.5 if quick else 2.0
     sizes = (16, 256, 1024, 4096) if quick else (16, 64, 256, 1024, 4096)
     maps = list(MAPS)
@@ -277,18 +277,32 @@ def suite(quick: bool, log=print) -> dict:
     for k, r in res["startup"].items():
         log(f"  {k:5s} {r.get('startup_s', float('nan')):6.2f} s   peak {r.get('maxrss_mb', float('nan')):6.0f} MB"
             + (f"   {r['error']}" if "error" in r else ""))
+    if baseline_python:
+        from space_ti import bench_baseline
+
+        res["baseline"] = {"commit": bench_baseline.BASELINE_COMMIT, "python": baseline_python}
+    base = f"  {res['baseline']['commit']} " if baseline_python else None
     log("sweep: a sample of the paper sweep run by `run_sweep` with 2 workers, and the full sweep projected")
     res["sweep"] = sweep_projection(quick, MAPS_DIR)
     log("  " + format_sweep(res["sweep"]))
+    if base:
+        s = res["baseline"]["sweep"] = bench_baseline.sweep_projection(baseline_python, quick, MAPS_DIR)
+        log(base + (s["error"] if "error" in s else format_sweep(s)))
     log("calibration: one trial of `space-ti calibrate` (the defaults on its training sample), 2 workers")
     res["calibration_trial"] = calibration_trial(quick, MAPS_DIR)
     log("  " + format_trial(res["calibration_trial"]))
     log("figure: `space-ti figure fig3` with 2 workers, process start to the file written")
     res["figure"] = figure_time(MAPS_DIR)
     log("  " + format_figure(res["figure"]))
+    if base:
+        res["baseline"]["figure"] = bench_baseline.figure_time(baseline_python, MAPS_DIR)
+        log(base + format_figure(res["baseline"]["figure"]))
     log("quick reproduction: `space-ti reproduce --quick` with 2 workers, process start to the report written")
     res["reproduce_quick"] = reproduce_time(MAPS_DIR)
     log("  " + format_reproduce(res["reproduce_quick"]))
+    if base:
+        res["baseline"]["reproduce_quick"] = bench_baseline.reproduce_time(baseline_python, MAPS_DIR)
+        log(base + format_reproduce(res["baseline"]["reproduce_quick"]))
     from space_ti import bench_live
 
     log("live window: frames per second of LiveApp with a fixed script under Xvfb (KTH)")

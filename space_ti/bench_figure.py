@@ -17,15 +17,16 @@ from typing import Callable
 WORKERS = 2
 
 
-def _cold_then_warm(argv: Callable[[Path, str], list[str]], res: dict) -> dict:
-    """`res` with the wall seconds of `space-ti <argv(tmp, key)>` on an empty cache (`cold_s`) and then on the
-    cache it left (`seconds`), or `error` (the last line of its stderr) if a run failed."""
+def cold_then_warm(python: str, argv: Callable[[Path, str], list[str]], res: dict, cwd: Path | None = None) -> dict:
+    """`res` with the wall seconds of `space-ti <argv(tmp, key)>`, run by the interpreter `python`, on an empty
+    cache (`cold_s`) and then on the cache it left (`seconds`), or `error` (the last line of its stderr) if a
+    run failed."""
     with tempfile.TemporaryDirectory(prefix="space-ti-bench-command-") as tmp:
         env = {**os.environ, "TI_OFFLINE_CACHE_FILE_PATH": str(Path(tmp) / "cache")}
         for key in ("cold_s", "seconds"):
             start = time.perf_counter()
-            proc = subprocess.run([sys.executable, "-m", "space_ti.cli", *argv(Path(tmp), key)], capture_output=True,
-                                  text=True, env=env)
+            proc = subprocess.run([python, "-m", "space_ti.cli", *argv(Path(tmp), key)], capture_output=True,
+                                  text=True, env=env, cwd=cwd)
             if proc.returncode != 0:
                 res["error"] = (proc.stderr.strip().splitlines() or ["no output"])[-1]
                 return res
@@ -35,17 +36,18 @@ def _cold_then_warm(argv: Callable[[Path, str], list[str]], res: dict) -> dict:
 
 def figure_time(maps_dir: Path, preset: str = "fig3") -> dict:
     """`space-ti figure <preset>`: {"preset", "workers", "cold_s", "seconds"} or "error"."""
-    return _cold_then_warm(lambda tmp, key: ["figure", preset, "--maps-dir", str(maps_dir), "--workers", str(WORKERS),
-                                             "-o", str(tmp / f"{preset}.png")],
-                           {"preset": preset, "workers": WORKERS})
+    return cold_then_warm(sys.executable, lambda tmp, key: ["figure", preset, "--maps-dir", str(maps_dir), "--workers",
+                                                            str(WORKERS), "-o", str(tmp / f"{preset}.png")],
+                          {"preset": preset, "workers": WORKERS})
 
 
 def reproduce_time(maps_dir: Path) -> dict:
     """`space-ti reproduce --quick`, each run into a folder of its own (one folder would make the second
     run resume a finished study): {"workers", "cold_s", "seconds"} or "error"."""
-    return _cold_then_warm(lambda tmp, key: ["reproduce", "--quick", "--maps-dir", str(maps_dir), "--workers",
-                                             str(WORKERS), "--out", str(tmp / f"reproduce-{key}")],
-                           {"workers": WORKERS})
+    return cold_then_warm(sys.executable, lambda tmp, key: ["reproduce", "--quick", "--maps-dir", str(maps_dir),
+                                                            "--workers", str(WORKERS), "--out",
+                                                            str(tmp / f"reproduce-{key}")],
+                          {"workers": WORKERS})
 
 
 def format_figure(r: dict) -> str:

@@ -105,13 +105,30 @@ def _run_rows(res: dict) -> list[tuple[str, str]]:
                       ("reproduce_quick", "space-ti reproduce --quick, {workers} workers")):
         f = res.get(key)
         if f and "seconds" in f:
-            cold = f"{f['cold_s']:.1f} s with an empty Taichi cache, " if "cold_s" in f else ""
-            rows.append((what.format(**f), f"{cold}{f['seconds']:.1f} s with a warm one"))
+            rows.append((what.format(**f), _cold_and_warm(f)))
+    base = res.get("baseline")
+    if base:
+        head = f"{base['commit']} on this machine"
+        s = base.get("sweep", {})
+        if "projected_s" in s:
+            rows.append((f"{head}, paper sweep", f"sample of {s['sample_runs']} runs {s['seconds']:.0f} s; the full "
+                                                 f"sweep projected at {s['projected_s'] / 60:.0f} min"))
+        else:
+            rows.append((f"{head}, paper sweep", s.get("error") or f"{s.get('failed')} sample runs failed"))
+        for key, what in (("figure", "space-ti figure {preset}, rows in one process"),
+                          ("reproduce_quick", "space-ti reproduce --quick, {workers} workers")):
+            f = base[key]
+            rows.append((f"{head}, {what.format(**f)}", f["error"] if "error" in f else _cold_and_warm(f)))
     live = [r for r in res.get("live", []) if "error" not in r]
     if live:
         rows.append((f"live window under Xvfb, {_map_label(live[0]['map']).split()[0]}",
                      ", ".join(f"{r['fps']:.1f} frames/s at N = {r['robots']}" for r in live)))
     return rows
+
+
+def _cold_and_warm(f: dict) -> str:
+    cold = f"{f['cold_s']:.1f} s with an empty Taichi cache, " if "cold_s" in f else ""
+    return f"{cold}{f['seconds']:.1f} s with a warm one"
 
 
 def markdown(res: dict) -> str:

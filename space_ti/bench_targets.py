@@ -5,6 +5,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Callable
 
+from space_ti.bench_baseline import BASELINE_COMMIT
+
 
 def first_map(res: dict) -> str | None:
     """The suite's first map (the KTH floor), where the targets are measured."""
@@ -69,6 +71,21 @@ def _sweep_minutes(res: dict) -> float | None:
     return s / 60 if s else None
 
 
+def _sweep_seconds(res: dict) -> float | None:
+    return res.get("sweep", {}).get("projected_s")
+
+
+def _over_baseline(figure: Callable[[dict], float | None]) -> Callable[[dict], float | None]:
+    """This run's figure over the same figure of the baseline code, run in the same bench (its results keep
+    the bench's keys); None without one."""
+
+    def ratio(res: dict) -> float | None:
+        now, then = figure(res), figure(res.get("baseline", {}))
+        return now / then if now and then else None
+
+    return ratio
+
+
 def _warm_startup(res: dict) -> float | None:
     return res.get("startup", {}).get("warm", {}).get("startup_s") or None
 
@@ -96,8 +113,8 @@ TARGETS = (
            lambda v: v >= 5, "{:.1f}x"),
     Target("full paper sweep projected under 90 min (2 workers)", _sweep_minutes, lambda v: v < 90, "{:.0f} min"),
     Target("first tick within 3 s of process start, warm cache", _warm_startup, lambda v: v <= 3, "{:.2f} s"),
-    # The second performance issue's: against the figures measured when it was filed (full sweep 61 min,
-    # `space-ti figure fig3` 45 s, `space-ti reproduce --quick` 3 min 35 s), and one swarm on both cores.
+    # The second performance issue's: the batch, one swarm on both cores, and the study commands at half of the
+    # code it was filed against "on the same machine" (it quoted 61 min, 45 s and 3 min 35 s of another one).
     Target("N=16: batch of 20 seeds, 1000 ticks, >= 5x faster than 20 sequential runs (2 threads)",
            lambda res: _batch_gain(res, 1000), lambda v: v >= 5, "{:.1f}x"),
     Target("KTH N=4096: tick on 2 threads <= 0.6x the 1-thread tick (wall)",
@@ -106,12 +123,14 @@ TARGETS = (
            lambda res: two_threads_ratio(res, 1024), lambda v: v <= 0.7, "{:.2f}x"),
     Target("KTH N<=256: 2 threads no slower than 1 (wall, worst N, within 5 %)", _small_swarms_two_threads,
            lambda v: v <= 1.05, "{:.2f}x"),
-    Target("full paper sweep projected at most 30 min (2 workers)", _sweep_minutes, lambda v: v <= 30,
-           "{:.0f} min"),
-    Target("space-ti figure fig3 (2 workers, warm Taichi cache) at most 22.5 s", _warm_seconds("figure"),
-           lambda v: v <= 22.5, "{:.1f} s"),
-    Target("space-ti reproduce --quick (2 workers, warm Taichi cache) at most 107.5 s",
-           _warm_seconds("reproduce_quick"), lambda v: v <= 107.5, "{:.1f} s"),
+    # Each against the baseline's figure measured in the same run (`space_ti.bench_baseline`).
+    Target(f"full paper sweep projected (2 workers) at most 0.5x {BASELINE_COMMIT}'s on this machine",
+           _over_baseline(_sweep_seconds), lambda v: v <= 0.5, "{:.2f}x"),
+    Target(f"space-ti figure fig3 (2 workers, warm Taichi cache) at most 0.5x {BASELINE_COMMIT}'s on this machine",
+           _over_baseline(_warm_seconds("figure")), lambda v: v <= 0.5, "{:.2f}x"),
+    Target(f"space-ti reproduce --quick (2 workers, warm Taichi cache) at most 0.5x {BASELINE_COMMIT}'s on this "
+           "machine", _over_baseline(_warm_seconds("reproduce_quick")),
+           lambda v: v <= 0.5, "{:.2f}x"),
 )
 
 

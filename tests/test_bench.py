@@ -71,12 +71,58 @@ def test_targets_are_judged_from_the_figures_and_unmeasured_ones_are_not_met():
     del res["window"]
     assert {t["name"]: t for t in targets(res)}[small["name"]]["met"] is None, "no window, no verdict"
     assert got["N=16: batch of 20 seeds, 1000 ticks, >= 5x faster than 20 sequential runs (2 threads)"]["met"] is False
-    assert got["space-ti figure fig3 (2 workers, warm Taichi cache) at most 22.5 s"]["met"] is False
-    quick = got["space-ti reproduce --quick (2 workers, warm Taichi cache) at most 107.5 s"]
-    assert (quick["value"], quick["met"]) == ("100.0 s", True), "judged on the warm run, not the empty cache's"
-    assert got["full paper sweep projected at most 30 min (2 workers)"]["met"] is None
     table = markdown(res)
-    assert "| full paper sweep projected at most 30 min (2 workers) | n/a | not measured |" in table
+    for name in (SWEEP, FIG3, QUICK):
+        assert got[name]["met"] is None, "no baseline run here, so the figures of another machine judge nothing"
+        assert f"| {name} | n/a | not measured |" in table
+
+
+SWEEP = "full paper sweep projected (2 workers) at most 0.5x 3d9c5a8's on this machine"
+FIG3 = "space-ti figure fig3 (2 workers, warm Taichi cache) at most 0.5x 3d9c5a8's on this machine"
+QUICK = "space-ti reproduce --quick (2 workers, warm Taichi cache) at most 0.5x 3d9c5a8's on this machine"
+
+
+def with_baseline():
+    res = result()
+    res["sweep"] = {"sample_runs": 120, "seconds": 60.0, "per_worker_stepping_robot_ticks_per_s": 5e5,
+                    "projected_s": 1500.0}
+    res["baseline"] = {"commit": "3d9c5a8", "sweep": {"sample_runs": 120, "seconds": 90.0, "projected_s": 2000.0},
+                       "figure": {"preset": "fig3", "workers": 1, "cold_s": 90.0, "seconds": 61.0},
+                       "reproduce_quick": {"workers": 2, "cold_s": 500.0, "seconds": 200.0}}
+    return res
+
+
+def test_the_study_targets_are_ratios_to_the_baseline_run_in_the_same_bench():
+    got = {t["name"]: t for t in targets(with_baseline())}
+    assert (got[SWEEP]["value"], got[SWEEP]["met"]) == ("0.75x", False)
+    assert (got[FIG3]["value"], got[FIG3]["met"]) == ("0.49x", True)
+    assert (got[QUICK]["value"], got[QUICK]["met"]) == ("0.50x", True), "judged on the warm runs"
+
+
+def test_the_table_gives_the_baseline_figures_beside_the_runs_own():
+    figures, _ = markdown(with_baseline()).split("\n\n")
+    rows = {line.split(" | ")[0].lstrip("| "): line for line in figures.splitlines()[2:]}
+    assert rows["3d9c5a8 on this machine, paper sweep"].endswith("the full sweep projected at 33 min |")
+    assert rows["3d9c5a8 on this machine, space-ti figure fig3, rows in one process"].endswith(
+        "90.0 s with an empty Taichi cache, 61.0 s with a warm one |")
+    assert "500.0 s with an empty Taichi cache, 200.0 s" in rows[
+        "3d9c5a8 on this machine, space-ti reproduce --quick, 2 workers"]
+    res = with_baseline()
+    res["baseline"]["figure"] = {"preset": "fig3", "workers": 1, "error": "fig3: map not found"}
+    figures, _ = markdown(res).split("\n\n")
+    assert "| 3d9c5a8 on this machine, space-ti figure fig3, rows in one process | fig3: map not found |" in figures
+    assert {t["name"]: t for t in targets(res)}[FIG3]["met"] is None
+
+
+def test_a_baseline_python_that_is_not_the_baseline_is_refused_in_one_line(tmp_path):
+    proc = subprocess.run([sys.executable, "-m", "space_ti.cli", "bench", "--quick", "--baseline-python",
+                           str(tmp_path / "python")], capture_output=True, text=True)
+    assert proc.returncode != 0 and "Traceback" not in proc.stderr
+    assert proc.stderr.strip().splitlines()[-1].endswith("not an executable file")
+    proc = subprocess.run([sys.executable, "-m", "space_ti.cli", "bench", "--quick", "--baseline-python",
+                           sys.executable], capture_output=True, text=True)
+    assert proc.returncode != 0 and "Traceback" not in proc.stderr
+    assert "its space_ti is at" in proc.stderr or "is not in a git checkout" in proc.stderr, proc.stderr
 
 
 def test_bench_table_prints_the_tables_of_a_saved_run(tmp_path):

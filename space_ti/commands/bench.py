@@ -14,6 +14,10 @@ def register(sub) -> None:
     p.add_argument("--json", metavar="out.json", help="write every figure to this file")
     p.add_argument("--table", metavar="bench.json",
                    help="measure nothing: print the README's tables from the figures of a saved --json run")
+    p.add_argument("--baseline-python", metavar="PYTHON",
+                   help="also time the code the second performance issue was filed against (3d9c5a8) on this "
+                        "machine: the interpreter of an environment with a checkout of it installed; its study "
+                        "targets are ratios to it (docs/performance.md says how to set it up)")
     p.set_defaults(func=main)
 
 
@@ -45,17 +49,21 @@ def main(args) -> int:
     from space_ti.sweep.preset import load_preset, map_specs
 
     if args.table:
-        if args.json or args.quick:
-            raise SpaceError("--table measures nothing: it takes neither --quick nor --json")
+        if args.json or args.quick or args.baseline_python:
+            raise SpaceError("--table measures nothing: it takes neither --quick, --json nor --baseline-python")
         return print_table(args.table)
     if args.json:
         check_output(args.json, (".json",), "benchmark figures")
+    if args.baseline_python:
+        from space_ti.bench_baseline import baseline_checkout
+
+        baseline_checkout(args.baseline_python)
     needed = [rel for rel, _ in bench.MAPS.values()]
     needed += [spec for name in bench.PAPER_PRESETS for spec in map_specs(load_preset(name), bench.MAPS_DIR)]
     missing = [rel for rel in needed if not (bench.MAPS_DIR / rel).is_file()]
     if missing:
         raise SpaceError(f"bench needs the real maps under {bench.MAPS_DIR}; missing {missing[0]}")
-    res = bench.suite(args.quick, log=lambda line: print(line, flush=True))
+    res = bench.suite(args.quick, log=lambda line: print(line, flush=True), baseline_python=args.baseline_python)
     if args.json:
         write_json(args.json, res)
         print(f"wrote {args.json}")
