@@ -17,7 +17,7 @@ def register(sub) -> None:
     p.add_argument("--baseline-python", metavar="PYTHON",
                    help="also time the code the second performance issue was filed against (3d9c5a8) on this "
                         "machine: the interpreter of an environment with a checkout of it installed; its study "
-                        "targets are ratios to it (docs/performance.md says how to set it up)")
+                        "targets are ratios to it (the README's Benchmarks section says how to set it up)")
     p.set_defaults(func=main)
 
 
