@@ -165,8 +165,13 @@ def sense_all(st: ti.template(), b: ti.i32):
 
 @ti.func
 def deposit_all(st: ti.template(), b: ti.i32, t: ti.i32):
-    """Every robot's unit deposits of tick t, in robot order (so sums are in a fixed order)."""
+    """Every robot's unit deposits of tick t into the fields the method keeps, in robot order (so sums are
+    in a fixed order)."""
     w = prepare_deposits(st, b, t)
+    explore = st.consts[C.keep_phi_e] > 0.0
+    density = st.consts[C.keep_rho] > 0.0
     for i in range(st.dims[D_ROBOTS]):
-        deposit_explore(st, b, i, w[0])
-        deposit_density(st, b, i, w[1])
+        if explore:
+            deposit_explore(st, b, i, w[0])
+        if density:
+            deposit_density(st, b, i, w[1])

@@ -59,9 +59,10 @@ NUM_DIMS = 8
 
 # Constants of a run: columns of `consts[:]`, the configuration's kernel constants and what a run derives
 # from the configuration and its scene (spatial-hash bucket side in metres, T_f and the start-up window in
-# ticks, the covered cells that end a run, whether reaching them does).
+# ticks, the covered cells that end a run, whether reaching them does, and 1 for each shared field the
+# method keeps: D_f, phi_e, rho).
 C = Columns(kernel_constant_names() + ["bucket", "field_period_ticks", "startup_ticks", "target_cells",
-                                       "stop_at_target"])
+                                       "stop_at_target", "keep_D_f", "keep_phi_e", "keep_rho"])
 
 POW_TABLE = 1 << 14  # gamma^k is looked up for k below this, computed beyond it
 PROX_RAYS = 24  # the foot-bot's ring of proximity sensors

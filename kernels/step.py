@@ -16,7 +16,7 @@ import taichi as ti
 
 from space_ti.anatomy import ENCOUNTERS
 from space_ti.kernels import control, metrics, physics, sensing
-from space_ti.kernels.frontier import update_frontier_distance
+from space_ti.kernels.frontier import frontier_bfs, update_frontier_distance
 from space_ti.kernels.neighbours import build_hash
 from space_ti.kernels.pheromone import rebase
 from space_ti.kernels.rng import STREAM_HEADING, STREAM_PLACEMENT, uniform
@@ -56,9 +56,12 @@ def deposit(st: ti.template(), method: ti.template(), b: ti.i32, t: ti.i32):
 
 @ti.func
 def fields(st: ti.template(), method: ti.template(), b: ti.i32, t: ti.i32):
-    """Every T_f ticks: D_f, then whatever fields the method keeps."""
+    """Every T_f ticks: D_f if the method keeps it, then whatever fields the method keeps itself."""
     if t % ti.cast(st.consts[C.field_period_ticks], ti.i32) == 0:
-        update_frontier_distance(st, b)
+        if st.consts[C.keep_D_f] > 0.0:
+            update_frontier_distance(st, b)
+        else:
+            st.revealed_n[b] = 0  # the cells revealed since the last update, which no D_f update reads
         method.update_fields(st, b, t)
 
 
@@ -157,6 +160,13 @@ def rebase_fields(st: ti.template()):
         t = st.tick[b]
         rebase(st.phi_v, st.phi_base, st.pow_e, b, t, st.params[b, P.gamma_e], st.dims[D_W] * st.dims[D_H])
         rebase(st.rho_v, st.rho_base, st.pow_r, b, t, st.params[b, P.gamma_rho], st.dims[D_DW] * st.dims[D_DH])
+
+
+@ti.kernel
+def frontier_distance_now(st: ti.template()):
+    """D_f of every environment's known map from scratch, for a method that keeps none (and a look at it)."""
+    for b in range(st.envs):
+        frontier_bfs(st, b, st.dist, st.queue)
 
 
 @ti.kernel

@@ -392,12 +392,18 @@ def draw_over(img: np.ndarray, p: Picture, px_per_cell: float) -> np.ndarray:
 
 def picture_of(sim, env: int = 0, overlay: str | None = None, title: str | None = None,
                lines: tuple[str, ...] = (), hud: bool = True) -> Picture:
-    """The current state of one environment of a simulation."""
+    """The current state of one environment of a simulation. A pheromone overlay of a method that lays
+    none is a line saying so, not an empty colour map."""
     overlay = check_overlay(overlay)
+    values = None
+    if overlay is not None:
+        if overlay == "D_f" or overlay in sim.keeps:
+            values = overlay_field(sim, overlay, env)
+        else:
+            lines = tuple(lines) + (f"{OVERLAYS[overlay].label}: {sim.scene.method} lays none",)
     return Picture(occ=sim.scene.plan.occ, cell=sim.scene.plan.cell, known=sim.known_map(env),
                    positions=sim.positions(env), headings=sim.headings(env),
-                   robot_radius=sim.config.robot_radius, overlay=overlay,
-                   overlay_values=overlay_field(sim, overlay, env) if overlay else None,
+                   robot_radius=sim.config.robot_radius, overlay=overlay, overlay_values=values,
                    tick=sim.tick_of(env) if hud else None, dt=sim.config.tick, title=title, lines=lines,
                    scale_bar=hud)
 

@@ -20,6 +20,7 @@ import numpy as np
 from space_ti.anatomy import ALIGNED_COS, CROSSING, ENCOUNTERS, FOLLOWING, HEAD_ON, JAM, JAM_SPEED_FRACTION
 from space_ti.kernels.physics import SETTLED
 from space_ti.kernels.state import COLLISION_SWEEPS, FAR, FREE, OBSTACLE, PROX_RAYS, UNKNOWN
+from space_ti.methods.bases import FIELDS
 
 f32 = np.float32
 
@@ -61,6 +62,7 @@ class RefState:
     guide: np.ndarray    # (N, 2) float32
     cmd: np.ndarray      # (N, 2) float32 (linear speed, angular rate)
     prev: np.ndarray     # (N, 2) float32, positions before this tick's drive
+    keeps: tuple = ("D_f", "phi_e", "rho")  # the shared fields the method keeps (Method.keeps)
     visible: list = field(default_factory=list)   # per robot, its visible free cells at its last sensing
     measured: dict = field(default_factory=dict)  # the last `measure`
 
@@ -99,7 +101,7 @@ def from_simulation(sim, env: int = 0) -> RefState:
         pos=st.pos.to_numpy()[env, :n].copy(), theta=st.theta.to_numpy()[env, :n].copy(),
         vel=st.vel.to_numpy()[env, :n].copy(), guide=st.guide.to_numpy()[env, :n].copy(),
         cmd=st.cmd.to_numpy()[env, :n].copy(), prev=st.prev.to_numpy()[env, :n].copy(),
-        visible=sim.visible_cells(env))
+        keeps=tuple(f for f in FIELDS if consts[f"keep_{f}"] > 0), visible=sim.visible_cells(env))
 
 
 # ---------------------------------------------------------------------------------------------- sensing
@@ -168,12 +170,14 @@ def sense(s: RefState) -> list[np.ndarray]:
 
 def deposit_and_evaporate(s: RefState, visible: list[np.ndarray]) -> None:
     """Eqs. 1-2, eager: a unit per sensed free cell (phi) and per robot in its density cell (rho), then
-    one decay."""
+    one decay; a field the method does not keep stays as it is (zero)."""
     hw = s.height * s.width
-    d_phi = np.bincount(np.concatenate(visible), minlength=hw) if visible else np.zeros(hw)
-    d_rho = np.bincount(density_cell_of(s, s.pos), minlength=s.density_height * s.density_width)
-    s.phi = (f32(s.params["gamma_e"]) * (s.phi + d_phi.astype(f32))).astype(f32)
-    s.rho = (f32(s.params["gamma_rho"]) * (s.rho + d_rho.astype(f32))).astype(f32)
+    if "phi_e" in s.keeps:
+        d_phi = np.bincount(np.concatenate(visible), minlength=hw) if visible else np.zeros(hw)
+        s.phi = (f32(s.params["gamma_e"]) * (s.phi + d_phi.astype(f32))).astype(f32)
+    if "rho" in s.keeps:
+        d_rho = np.bincount(density_cell_of(s, s.pos), minlength=s.density_height * s.density_width)
+        s.rho = (f32(s.params["gamma_rho"]) * (s.rho + d_rho.astype(f32))).astype(f32)
 
 
 # ---------------------------------------------------------------------------------------------- fields
@@ -439,7 +443,7 @@ def _deposit(s: RefState) -> None:
 
 
 def _fields(s: RefState) -> None:
-    if s.tick % s.field_period == 0:
+    if s.tick % s.field_period == 0 and "D_f" in s.keeps:
         s.dist = frontier_distance(s.known, s.cspace, s.width)
 
 

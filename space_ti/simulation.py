@@ -15,6 +15,7 @@ from space_ti.errors import SpaceError
 from space_ti.layout import bucket_size, density_grid, layout_of
 from space_ti.maps import place_robots
 from space_ti.methods import configured, method_class
+from space_ti.methods.bases import FIELDS
 from space_ti.scenes import Scene
 
 class Simulation:
@@ -81,10 +82,12 @@ class Simulation:
         self._finalizer = weakref.finalize(self, capacity.pool.release, key, (self.state, self.method))
 
         self.target_cells = int(math.ceil(cfg.coverage_target * self.layout.reach_cells))
+        self.keeps = self.method.keeps(cfg)
         consts = S.C.pack({**cfg.to_dict(), "cell_size": plan.cell, "bucket": bucket,
                            "field_period_ticks": cfg.field_period_ticks, "startup_ticks": cfg.startup_ticks,
                            "target_cells": self.target_cells,
-                           "stop_at_target": 1.0 if stop_at_target else 0.0})
+                           "stop_at_target": 1.0 if stop_at_target else 0.0,
+                           **{f"keep_{f}": 1.0 if f in self.keeps else 0.0 for f in FIELDS}})
         self.state.consts.from_numpy(consts)
         self._reset()
 
@@ -195,13 +198,18 @@ class Simulation:
         return self._grid(self.state.known, env)
 
     def frontier_distance(self, env: int = 0) -> np.ndarray:
-        """D_f in cells as last computed; -1 where no frontier is reachable."""
+        """D_f in cells as last computed, or of the known map now for a method that keeps no D_f; -1 where
+        no frontier is reachable."""
+        from space_ti.kernels import step
         from space_ti.kernels.state import FAR
 
+        if "D_f" not in self.keeps:
+            step.frontier_distance_now(self.state)
         d = self._grid(self.state.dist, env)
         return np.where(d >= FAR, -1, d)
 
     def explore_field(self, env: int = 0) -> np.ndarray:
+        """phi_e on the map grid (H, W); zero for a method that keeps none (`keeps`)."""
         from space_ti.kernels.pheromone import field_now
 
         st = self.state
@@ -209,7 +217,8 @@ class Simulation:
                          self.config.gamma_e, self.tick_of(env))
 
     def density_field(self, env: int = 0) -> np.ndarray:
-        """rho on its own grid (Hd, Wd) of `density_cell` metres; see `density_on_map` for the map grid."""
+        """rho on its own grid (Hd, Wd) of `density_cell` metres, zero for a method that keeps none; see
+        `density_on_map` for the map grid."""
         from space_ti.kernels.pheromone import field_now
 
         st = self.state

@@ -1,5 +1,5 @@
 """D_f, updated from the cells revealed since its last update, equals the full multi-source BFS at every
-update of whole runs on real maps, for every method (which move the robots, and so reveal the map, each in
+update of whole runs on real maps, for every method that keeps D_f (which move the robots, and so reveal the map, each in
 its own way). After each T_f ticks a check kernel recomputes the BFS from scratch for every environment that
 has just updated and counts the cells where the two differ.
 
@@ -32,8 +32,9 @@ FLOORS = {
 }
 ROBOTS = 16
 SEEDS = [1, 2]
+# The random walk keeps no D_f (tests/test_methods.py pins that its tick leaves D_f untouched).
 MATRIX = [pytest.param(f, m, marks=[pytest.mark.slow] if f == "kth" and m != "space" else [])
-          for f in FLOORS for m in sorted(REGISTRY)]
+          for f in FLOORS for m in sorted(REGISTRY) if "D_f" in REGISTRY[m].keeps(SimConfig())]
 
 
 @ti.kernel

@@ -93,6 +93,7 @@ class Checker:
         assert d[i, j] >= self.min_gap, f"{where}: robots {i} and {j} overlap by {2 * self.r - d[i, j]:.4f} m"
         for name, f in (("phi_e", sim.explore_field(env)), ("rho", sim.density_field(env))):
             assert np.isfinite(f).all() and (f >= 0).all(), f"{where}: {name} negative or not finite"
+            assert name in sim.keeps or not f.any(), f"{where}: {name}, which {sim.scene.method} keeps not, has values"
         known = sim.known_map(env)
         assert ((known == self.known[env]) | (self.known[env] == UNKNOWN)).all(), f"{where}: a known cell changed"
         self.known[env] = known

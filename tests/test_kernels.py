@@ -44,7 +44,7 @@ def make_state(occ, robots=N, disk_radius=12.0, bucket=0.25):
     st.consts.from_numpy(S.C.pack({**CONFIG.to_dict(), "bucket": bucket,
                                    "field_period_ticks": CONFIG.field_period_ticks,
                                    "startup_ticks": CONFIG.startup_ticks, "target_cells": 0,
-                                   "stop_at_target": 0.0}))
+                                   "stop_at_target": 0.0, "keep_D_f": 1.0, "keep_phi_e": 1.0, "keep_rho": 1.0}))
     return st
 
 

@@ -11,9 +11,12 @@ import taichi as ti
 
 from space_ti.config import SimConfig
 from space_ti.errors import SpaceError
+from space_ti.kernels.state import FAR
 from space_ti.maps import FloorPlan, procedural_map
 from space_ti.methods import REGISTRY
+from space_ti.methods.bases import FIELDS
 from space_ti.methods.lane import Lane
+from space_ti.reference import frontier_distance
 from space_ti.scenes import Scene
 from space_ti.simulation import Simulation
 
@@ -109,6 +112,25 @@ def test_a_reading_keeps_its_field_terms_beside_the_method(reading, terms):
     assert REGISTRY["lane"](None).weights(cfg.replace(lane_base=reading)) == {**kept, "w_t": 0.4}
     alloc = REGISTRY["alloc"].__new__(REGISTRY["alloc"])  # weights need no fields
     assert alloc.weights(cfg.replace(alloc_base=reading)) == {**kept, "w_t": 0.0}
+
+
+@pytest.mark.parametrize("method, kept", [("frontier", ("D_f",)), ("mmpf", ("D_f", "rho")), ("space", FIELDS),
+                                          ("alloc", ("D_f", "rho")), ("alloc+frontier", ("D_f",)), ("lane", FIELDS),
+                                          ("lane+density", ("D_f", "rho")), ("random", ())])
+def test_the_tick_maintains_only_the_shared_fields_the_method_reads(method, kept):
+    sim = Simulation(Scene(small_building(), method, ROBOTS), COVER, seed=3, stop_at_target=False)
+    assert sim.keeps == kept
+    sim.step(200)
+    assert sim.explore_field().any() == ("phi_e" in kept)
+    assert sim.density_field().any() == ("rho" in kept)
+    W = small_building().occ.shape[1]
+    stored = sim._grid(sim.state.dist, 0)
+    assert (stored < FAR).any() == ("D_f" in kept)  # the random walk's D_f is still the cleared one
+    # Asked for, D_f is the BFS of the known map: at the last update if kept, now if not.
+    if "D_f" not in kept:
+        want = frontier_distance(sim.known_map().reshape(-1), sim.layout.cspace.reshape(-1).astype(np.uint8), W)
+        assert (sim.frontier_distance().reshape(-1) == np.where(want >= FAR, -1, want)).all()
+    sim.close()
 
 
 def test_a_variant_is_its_method_with_the_reading_set():

@@ -26,7 +26,7 @@ from space_ti.kernels.sensing import cell_of
 from space_ti.kernels.state import D_H, D_ROBOTS, D_W, FAR, NEIGHBOURS4, P
 from space_ti.methods.alloc_params import PARAMETERS
 from space_ti.methods.base import Method
-from space_ti.methods.bases import BASES
+from space_ti.methods.bases import BASES, FIELDS
 
 # Distance fields allocated per environment: as many as `alloc_clusters` may ask for, which then picks how
 # many are used, so its value can change between runs (the state pool keys on shape, not configuration).
@@ -54,8 +54,15 @@ class Alloc(Method):
                    "with the other field terms of alloc_base")
     parameters = ("w_f", "alloc_clusters", "alloc_base")
 
-    def terms(self, config: SimConfig) -> tuple[str, ...]:
+    @classmethod
+    def terms(cls, config: SimConfig) -> tuple[str, ...]:
         return BASES[config.alloc_base]
+
+    @classmethod
+    def keeps(cls, config: SimConfig) -> tuple[str, ...]:
+        # The clusters are components of D_f's frontier cells (distance 0), whatever the terms.
+        read = super().keeps(config)
+        return tuple(f for f in FIELDS if f == "D_f" or f in read)
 
     @classmethod
     def field_bytes(cls, envs: int, robots: int, cells: int) -> int:

@@ -2,9 +2,9 @@
 
 A method is a small `@ti.data_oriented` class. The simulator core calls two Taichi functions of it inside
 the tick kernel, `update_fields` (every T_f ticks, after D_f) and `guidance` (every tick, per robot), and
-two Python hooks: `weights` maps the configuration onto the effective weights the shared kernels read,
-and `field_bytes` declares the memory of any fields the method allocates itself. Everything else, the
-reactive layer included, is the same for every method.
+Python hooks: `weights` maps the configuration onto the effective weights the shared kernels read, `keeps`
+names the shared fields the tick maintains for it, and `field_bytes` declares the memory of any fields the
+method allocates itself. Everything else, the reactive layer included, is the same for every method.
 """
 
 
@@ -12,6 +12,7 @@ import taichi as ti
 
 from space_ti.config import SimConfig
 from space_ti.kernels.control import field_guidance
+from space_ti.methods.bases import FIELD_OF_TERM
 
 
 @ti.data_oriented
@@ -30,9 +31,16 @@ class Method:
         cells (capacities), counted against the memory budget before any is allocated."""
         return 0
 
-    def terms(self, config: SimConfig) -> tuple[str, ...]:
+    @classmethod
+    def terms(cls, config: SimConfig) -> tuple[str, ...]:
         """The weights of the field terms this run keeps."""
-        return self.uses
+        return cls.uses
+
+    @classmethod
+    def keeps(cls, config: SimConfig) -> tuple[str, ...]:
+        """The shared fields (of FIELDS) this run reads, and so the tick maintains."""
+        kept = cls.terms(config)
+        return tuple(FIELD_OF_TERM[term] for term in FIELD_OF_TERM if term in kept)
 
     def weights(self, config: SimConfig) -> dict:
         """Effective values of the hot parameters that depend on the method, by name."""

@@ -6,6 +6,11 @@ from space_ti.parameters import param
 
 BASES = {"frontier": ("w_f",), "density": ("w_f", "w_rho"), "space": ("w_f", "w_e", "w_rho")}
 
+# The shared field each term reads. A field no kept term reads is not maintained: a run of a method that
+# ignores it is the same run without its cost.
+FIELD_OF_TERM = {"w_f": "D_f", "w_e": "phi_e", "w_rho": "rho"}
+FIELDS = tuple(FIELD_OF_TERM.values())
+
 
 def base_param(method: str, what: str, default: str):
     """The parameter choosing the field terms `method` keeps beside `what`, its own part."""

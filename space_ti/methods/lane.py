@@ -12,7 +12,8 @@ class Lane(Method):
     description = "handed lane formation: descend the field of lane_base, sidestep right of a closing neighbour ahead (w_t)"
     parameters = ("w_f", "w_t", "lane_base")
 
-    def terms(self, config: SimConfig) -> tuple[str, ...]:
+    @classmethod
+    def terms(cls, config: SimConfig) -> tuple[str, ...]:
         return BASES[config.lane_base]
 
     def weights(self, config: SimConfig) -> dict:
