@@ -69,9 +69,9 @@ def through(st: ti.template(), b: ti.i32, p: ti.i32, dy: ti.i32, dx: ti.i32, pdy
 
 
 @ti.func
-def refresh_visibility(st: ti.template(), b: ti.i32, i: ti.i32, c0: ti.i32):
-    """Walk the visibility tree of the sensing disk from cell c0: reveal what is visible, then list the
-    visible free cells as runs along the grid rows.
+def refresh_visibility(st: ti.template(), b: ti.i32, i: ti.i32, c0: ti.i32, listing: ti.i32):
+    """Walk the visibility tree of the sensing disk from cell c0: reveal what is visible, then, if `listing`,
+    list the visible free cells as runs along the grid rows.
 
     A cell is visible when one of its (at most two) parents on the line to the centre is visible and free.
     """
@@ -105,6 +105,18 @@ def refresh_visibility(st: ti.template(), b: ti.i32, i: ti.i32, c0: ti.i32):
         st.scratch[b, k] = ti.cast(transparent, ti.u8)
     st.covered[b] = st.covered[b] + added
     st.revealed_n[b] = revealed
+    st.sensed_from[b, c0] = 1
+    st.vis_cell[b, i] = c0
+    if listing == 1:
+        list_visible_runs(st, b, i, c0)
+
+
+@ti.func
+def list_visible_runs(st: ti.template(), b: ti.i32, i: ti.i32, c0: ti.i32):
+    """Robot i's visible free cells from cell c0, marked in scratch[b, :] by the walk, as runs along the rows."""
+    W = st.dims[D_W]
+    cy = c0 // W
+    cx = c0 - cy * W
     n = 0
     for r in range(st.disk_row_count):
         first = st.disk_rows[r, 2]
@@ -123,7 +135,6 @@ def refresh_visibility(st: ti.template(), b: ti.i32, i: ti.i32, c0: ti.i32):
             st.vis_run[b, i, n] = ti.math.ivec2(row_start + run, length - run)
             n += 1
     st.vis_n[b, i] = n
-    st.vis_cell[b, i] = c0
 
 
 # Deposits are plain read-add-writes: `+=` on a field is an atomic add in Taichi, a compare-and-swap loop
@@ -156,11 +167,17 @@ def prepare_deposits(st: ti.template(), b: ti.i32, t: ti.i32) -> ti.math.vec2:
 @ti.func
 def sense_all(st: ti.template(), b: ti.i32):
     """Layer 1a for every robot of environment b, in robot order. What a robot sees depends only on its
-    cell, so the visible set is recomputed only when it changes cell."""
+    cell (and the static walls), so the visible set is recomputed only when it changes cell. Only the explore
+    deposit needs the set listed; without it a cell the environment has already sensed from is skipped, as a
+    second look from it reveals nothing."""
+    listing = ti.cast(st.consts[C.keep_phi_e] > 0.0, ti.i32)
     for i in range(st.dims[D_ROBOTS]):
         c0 = cell_of(st, st.pos[b, i])
         if c0 != st.vis_cell[b, i]:
-            refresh_visibility(st, b, i, c0)
+            if listing == 1 or st.sensed_from[b, c0] == 0:
+                refresh_visibility(st, b, i, c0, listing)
+            else:
+                st.vis_cell[b, i] = c0
 
 
 @ti.func

@@ -208,6 +208,7 @@ class SwarmState:
         self.pow_e = place(ti.f32, (B, POW_TABLE))
         self.pow_r = place(ti.f32, (B, POW_TABLE))
         self.known = place(ti.i8, (B, cells))
+        self.sensed_from = place(ti.u8, (B, cells))  # 1: a robot has sensed from this cell (kernels/sensing.py)
         # Scaled by gamma^(tick - base); see kernels/pheromone.py.
         self.phi_v = place(ti.f32, (B, cells))
         self.phi_base = place(ti.i32, (B,))
@@ -237,7 +238,8 @@ class SwarmState:
         self.cmd = place(ti.f32, (B, N), 2)
         self.prev = place(ti.f32, (B, N), 2)
         self.vis_cell = place(ti.i32, (B, N))
-        # What robot i sees and may deposit on: vis_n runs of consecutive free cells (first cell, length).
+        # What robot i sees and deposits on: vis_n runs of consecutive free cells (first cell, length), listed
+        # for a method that keeps phi_e.
         self.vis_n = place(ti.i32, (B, N))
         self.vis_run = place(ti.i32, (B, N, runs), 2)
         # Spatial hash: robots sorted by bucket, rebuilt whenever positions change.

@@ -126,6 +126,7 @@ def clear(st: ti.template()):
     kernel costs start-up time to parse and compile."""
     for b, c in ti.ndrange(st.envs, st.dims[D_W] * st.dims[D_H]):
         st.known[b, c] = ti.cast(UNKNOWN, ti.i8)
+        st.sensed_from[b, c] = ti.u8(0)
         st.dist[b, c] = FAR  # D_f of a map with nothing known, which the first update starts from
         st.phi_v[b, c] = 0.0
         st.heat[b, c] = 0

@@ -9,9 +9,9 @@ import os
 from space_ti.config import SimConfig
 from space_ti.layout import density_shape
 
-# Bytes per grid cell and environment: known, phi, D_f, BFS queue, contact heat map, cells revealed since
-# the last D_f update.
-BYTES_PER_CELL = 1 + 4 + 4 + 4 + 4 + 4
+# Bytes per grid cell and environment: known, sensed from, phi, D_f, BFS queue, contact heat map, cells
+# revealed since the last D_f update.
+BYTES_PER_CELL = 1 + 1 + 4 + 4 + 4 + 4 + 4
 BYTES_PER_TICK = 4 * 4  # the four per-tick curves
 RECORD_CHUNK = 256  # ticks of poses a recording simulation copies out per launch
 

@@ -227,7 +227,17 @@ class Simulation:
                          self.tick_of(env))
 
     def visible_cells(self, env: int = 0) -> list[np.ndarray]:
-        """Per robot, the free cells it saw at its last sensing (flat indices, increasing)."""
+        """Per robot, the free cells it saw at its last sensing (flat indices, increasing): as the tick listed
+        them, or, for a method that keeps no phi_e and so lists none, from the NumPy reference's line of sight
+        from the same cells."""
+        if "phi_e" not in self.keeps:
+            from space_ti.reference import visibility
+
+            occ = self.scene.plan.occ.reshape(-1)
+            centres = self.state.vis_cell.to_numpy()[env, : self.state.robot_count]
+            cells, seen = visibility(occ, self.scene.plan.occ.shape[1], self.state.disk.to_numpy(), centres)
+            free = seen & (occ[cells] == 0)
+            return [np.sort(cells[i][free[i]]) for i in range(len(centres))]
         counts = self.state.vis_n.to_numpy()[env, : self.state.robot_count]
         runs = self.state.vis_run.to_numpy()[env]
         return [np.concatenate([np.arange(s, s + length) for s, length in runs[i, :n]] or [np.zeros(0, int)])

@@ -174,7 +174,7 @@ def test_a_frontier_cell_that_stops_being_frontier_raises_the_distances_it_suppo
 @ti.kernel
 def reveal_from(st: ti.template(), c0: ti.i32):
     for _ in range(1):
-        refresh_visibility(st, 0, 0, c0)
+        refresh_visibility(st, 0, 0, c0, 1)
 
 
 def supercover_clear(occ, y0, x0, y1, x1, width=0.0, samples=200):

@@ -88,10 +88,11 @@ CHECKS = {"sense": check_sense, "deposit": check_deposit, "fields": check_fields
           "react": check_react, "drive": check_drive, "collide": check_collide, "measure": check_measure}
 
 
-def test_every_phase_matches_the_reference(phases):
+@pytest.mark.parametrize("method", ["space", "frontier"])  # frontier: a method that keeps D_f alone
+def test_every_phase_matches_the_reference(phases, method):
     """Each phase of the tick table, kernel against reference, on a copy of the kernel's state taken just
     before it; the three ticks include one that rebuilds D_f."""
-    sim = make_sim(warm=8)
+    sim = make_sim(method, warm=8)
     period = sim.config.field_period_ticks
     assert any((sim.tick_of() + k) % period == 0 for k in (1, 2, 3))
     for _ in range(3):
