@@ -105,7 +105,7 @@ def refresh_visibility(st: ti.template(), b: ti.i32, i: ti.i32, c0: ti.i32, list
         st.scratch[b, k] = ti.cast(transparent, ti.u8)
     st.covered[b] = st.covered[b] + added
     st.revealed_n[b] = revealed
-    st.sensed_from[b, c0] = 1
+    st.sensed_from[b, c0] = ti.u8(1)
     st.vis_cell[b, i] = c0
     if listing == 1:
         list_visible_runs(st, b, i, c0)

@@ -1,6 +1,7 @@
 """The core run: a procedural building is explored to the target, reproducibly, through the API and CLI."""
 
 import json
+import os
 import subprocess
 import sys
 
@@ -211,10 +212,12 @@ def test_the_start_gap_spaces_the_start_lattice_and_the_contact_clearance_moves_
 def test_cli_run_writes_results(tmp_path):
     out = tmp_path / "run.json"
     snap = tmp_path / "end.png"
+    cold = {**os.environ, "TI_OFFLINE_CACHE_FILE_PATH": str(tmp_path / "cache")}  # so the tick compiles here
     proc = subprocess.run([sys.executable, "-m", "space_ti.cli", "run", "--robots", str(ROBOTS), "--seed", "4",
                            "--set", "max_time=30", "--out", str(out), "--snapshot", str(snap)],
-                          capture_output=True, text=True, timeout=300)
+                          capture_output=True, text=True, timeout=300, env=cold)
     assert proc.returncode == 0, proc.stderr
+    assert "TaichiWarning" not in proc.stderr, proc.stderr  # a compile warning is noise in a user's terminal
     (line,) = proc.stdout.splitlines()  # stdout is the result alone: no Taichi banner
     assert line.startswith("procedural-s1 space ")
     assert "T_cov=" in line and "contact rate=" in line and "robot-ticks/s" in line
