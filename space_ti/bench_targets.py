@@ -125,12 +125,12 @@ TARGETS = (
            lambda v: v <= 1.05, "{:.2f}x"),
     # Each against the baseline's figure measured in the same run (`space_ti.bench_baseline`).
     Target(f"full paper sweep projected (2 workers) at most 0.5x {BASELINE_COMMIT}'s on this machine",
-           _over_baseline(_sweep_seconds), lambda v: v <= 0.5, "{:.2f}x"),
+           _over_baseline(_sweep_seconds), lambda v: v <= 0.5, "{:.3f}x"),
     Target(f"space-ti figure fig3 (2 workers, warm Taichi cache) at most 0.5x {BASELINE_COMMIT}'s on this machine",
-           _over_baseline(_warm_seconds("figure")), lambda v: v <= 0.5, "{:.2f}x"),
+           _over_baseline(_warm_seconds("figure")), lambda v: v <= 0.5, "{:.3f}x"),
     Target(f"space-ti reproduce --quick (2 workers, warm Taichi cache) at most 0.5x {BASELINE_COMMIT}'s on this "
            "machine", _over_baseline(_warm_seconds("reproduce_quick")),
-           lambda v: v <= 0.5, "{:.2f}x"),
+           lambda v: v <= 0.5, "{:.3f}x"),
 )
 
 

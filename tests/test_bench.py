@@ -94,9 +94,13 @@ def with_baseline():
 
 def test_the_study_targets_are_ratios_to_the_baseline_run_in_the_same_bench():
     got = {t["name"]: t for t in targets(with_baseline())}
-    assert (got[SWEEP]["value"], got[SWEEP]["met"]) == ("0.75x", False)
-    assert (got[FIG3]["value"], got[FIG3]["met"]) == ("0.49x", True)
-    assert (got[QUICK]["value"], got[QUICK]["met"]) == ("0.50x", True), "judged on the warm runs"
+    assert (got[SWEEP]["value"], got[SWEEP]["met"]) == ("0.750x", False)
+    assert (got[FIG3]["value"], got[FIG3]["met"]) == ("0.492x", True)
+    assert (got[QUICK]["value"], got[QUICK]["met"]) == ("0.500x", True), "judged on the warm runs"
+    # Three decimals, so a miss by a hair does not read as the threshold itself.
+    near = with_baseline()
+    near["sweep"]["projected_s"] = 1004.0
+    assert {t["name"]: t for t in targets(near)}[SWEEP] == {"name": SWEEP, "value": "0.502x", "met": False}
 
 
 def test_the_table_gives_the_baseline_figures_beside_the_runs_own():
