@@ -165,7 +165,8 @@ def rebase_fields(st: ti.template()):
 
 @ti.kernel
 def frontier_distance_now(st: ti.template()):
-    """D_f of every environment's known map from scratch, for a method that keeps none (and a look at it)."""
+    """D_f of every environment's known map from scratch: what `Simulation.frontier_distance` shows for a
+    method that keeps none."""
     for b in range(st.envs):
         frontier_bfs(st, b, st.dist, st.queue)
 

@@ -1,7 +1,7 @@
 """D_f, updated from the cells revealed since its last update, equals the full multi-source BFS at every
-update of whole runs on real maps, for every method that keeps D_f (which move the robots, and so reveal the map, each in
-its own way). After each T_f ticks a check kernel recomputes the BFS from scratch for every environment that
-has just updated and counts the cells where the two differ.
+update of whole runs on real maps, for every method that keeps D_f (which move the robots, and so reveal the
+map, each in its own way). After each T_f ticks a check kernel recomputes the BFS from scratch for every
+environment that has just updated and counts the cells where the two differ.
 
 Every method runs to its end on a HouseExpo home; on the KTH floor SPACE runs by default, the other methods
 under `--slow` (a floor's run is thousands of ticks).

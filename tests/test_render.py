@@ -176,6 +176,21 @@ def test_snapshot_shows_the_robots_where_the_simulation_has_them(plan, tmp_path)
         sim.close()
 
 
+def test_a_pheromone_overlay_of_a_method_that_lays_none_says_so(plan):
+    from space_ti.scenes import Scene
+    from space_ti.simulation import Simulation
+
+    sim = Simulation(Scene(plan, "frontier", ROBOTS), CONFIG, seed=1)
+    try:
+        sim.step(30)
+        for name in ("phi_e", "rho"):
+            p = F.picture_of(sim, 0, name)
+            assert p.overlay_values is None and f"{F.OVERLAYS[name].label}: frontier lays none" in p.lines
+        assert F.picture_of(sim, 0, "D_f").overlay_values is not None, "frontier keeps D_f"
+    finally:
+        sim.close()
+
+
 def test_runs_capture_the_map_growing_and_the_whole_path(plan, runs):
     from space_ti.scenes import Scene
     from space_ti.simulation import Simulation
