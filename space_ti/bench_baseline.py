@@ -9,6 +9,7 @@ commit with its own environment (`pip install -e` of it), named by its interpret
 
 from __future__ import annotations
 
+import functools
 import json
 import os
 import subprocess
@@ -24,8 +25,10 @@ _PROJECT = ("import json, sys; from pathlib import Path; import space_ti.bench a
             "print(json.dumps(b.sweep_projection(sys.argv[2] == 'quick')))")
 
 
+@functools.lru_cache(maxsize=None)
 def baseline_checkout(python: str) -> Path:
-    """The checkout whose space_ti the interpreter `python` imports, checked to be at BASELINE_COMMIT."""
+    """The checkout whose space_ti the interpreter `python` imports, checked to be at BASELINE_COMMIT (once a
+    bench: each check starts that interpreter)."""
     if not os.access(python, os.X_OK) or Path(python).is_dir():
         raise SpaceError(f"--baseline-python {python}: not an executable file")
     # Run from the root, so the interpreter finds the space_ti it has installed, not one in the working folder.

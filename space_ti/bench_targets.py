@@ -66,13 +66,13 @@ def _batch_gain(res: dict, ticks: int | None = None) -> float | None:
     return b["sequential_s"] / b["batched_s"] if b else None
 
 
-def _sweep_minutes(res: dict) -> float | None:
-    s = res.get("sweep", {}).get("projected_s")
-    return s / 60 if s else None
-
-
 def _sweep_seconds(res: dict) -> float | None:
     return res.get("sweep", {}).get("projected_s")
+
+
+def _sweep_minutes(res: dict) -> float | None:
+    s = _sweep_seconds(res)
+    return s / 60 if s else None
 
 
 def _over_baseline(figure: Callable[[dict], float | None]) -> Callable[[dict], float | None]:
