@@ -51,21 +51,28 @@ def _config():
     return SimConfig(**SETTING)
 
 
-def _timed_steps(sim, seconds: float, first: int = 8) -> tuple[int, float, float]:
-    """Step in doubling chunks until `seconds` have passed; (ticks, wall seconds, CPU seconds).
+def _timed_steps(sim, seconds: float, first: int = 8, ticks: int | None = None) -> tuple[int, float, float]:
+    """Step in doubling chunks until `seconds` have passed, or, given `ticks`, until exactly that many ticks
+    (the same chunks, so another run steps the same ticks in the same launches); (ticks, wall seconds, CPU
+    seconds).
 
     CPU time (all threads of this process) is the steadier figure on a shared machine: with one thread it
     is the time on one core, whatever else runs."""
     import taichi as ti
 
-    ticks, chunk, start, cpu = 0, first, time.perf_counter(), time.process_time()
+    done, chunk, start, cpu = 0, first, time.perf_counter(), time.process_time()
     while True:
+        if ticks is not None:
+            chunk = min(chunk, ticks - done)
         sim.step(chunk)
         ti.sync()
-        ticks += chunk
+        done += chunk
         elapsed = time.perf_counter() - start
-        if elapsed >= seconds or ticks + 2 * chunk > sim.max_ticks - 64:
-            return ticks, elapsed, time.process_time() - cpu
+        if ticks is not None:
+            if done >= ticks:
+                return done, elapsed, time.process_time() - cpu
+        elif elapsed >= seconds or done + 2 * chunk > sim.max_ticks - 64:
+            return done, elapsed, time.process_time() - cpu
         chunk *= 2
 
 
@@ -160,7 +167,7 @@ def _measure(spec: dict) -> dict:
         sim.step(1)
         first = time.time()  # wall clock: the parent started its clock before this process existed
         sim.step(16)  # past the start-up cluster's first BFS and visibility refreshes
-        ticks, elapsed, cpu = _timed_steps(sim, seconds)
+        ticks, elapsed, cpu = _timed_steps(sim, seconds, ticks=spec.get("ticks"))
         out = {"first_tick_at": first, "robot_ticks_per_s": spec["robots"] * ticks / elapsed,
                "ms_per_tick": elapsed / ticks * 1e3, "ticks": ticks,
                "cpu_robot_ticks_per_s": spec["robots"] * ticks / cpu, "cpu_ms_per_tick": cpu / ticks * 1e3}
@@ -228,6 +235,28 @@ def spawn(spec: dict, env: dict | None = None) -> dict:
     return out
 
 
+def two_threads(res: dict, name: str, sizes, seconds: float, rounds: int) -> list[dict]:
+    """Wall milliseconds a tick on 1 and on 2 threads, `rounds` processes each, alternating, over the ticks
+    the 1-thread throughput run stepped (that pair is the first round). One process of the same code and
+    ticks can run a quarter faster or slower than the next on this kind of machine, so the targets compare
+    medians, not one pair."""
+    out = []
+    for n in sizes:
+        pair = {t: next((r for r in res["throughput"] if r["map"] == name and r["robots"] == n and r["threads"] == t
+                         and "error" not in r), None) for t in (1, 2)}
+        if not (pair[1] and pair[2]) or pair[1]["ticks"] != pair[2]["ticks"]:
+            continue
+        ms = {t: [pair[t]["ms_per_tick"]] for t in (1, 2)}
+        for _ in range(rounds - 1):
+            for t in (1, 2):
+                r = spawn(dict(kind="throughput", map=name, robots=n, threads=t, seconds=seconds,
+                               ticks=pair[1]["ticks"]))
+                if "error" not in r:
+                    ms[t].append(r["ms_per_tick"])
+        out.append(dict(map=name, robots=n, ticks=pair[1]["ticks"], one_thread_ms=ms[1], two_threads_ms=ms[2]))
+    return out
+
+
 # ---------------------------------------------------------------------------------------------- suite
 def suite(quick: bool, log=print, baseline_python: str | None = None) -> dict:
     seconds = 0.5 if quick else 2.0
@@ -238,8 +267,9 @@ def suite(quick: bool, log=print, baseline_python: str | None = None) -> dict:
     log("throughput: full SPACE tick, robot-ticks per second")
     for name in maps:
         for n in sizes:
+            ticks = None  # what the 1-thread run stepped, which the 2-thread run steps: ticks differ in cost
             for threads in (1, 2):
-                spec = dict(kind="throughput", map=name, robots=n, threads=threads, seconds=seconds)
+                spec = dict(kind="throughput", map=name, robots=n, threads=threads, seconds=seconds, ticks=ticks)
                 if threads == 1 and name == maps[0] and n in (256, max(sizes)):
                     spec.update(stages=True, stage_ticks=20 if quick else 50)
                 if threads == 1 and name == maps[0] and n == 256:
@@ -248,8 +278,16 @@ def suite(quick: bool, log=print, baseline_python: str | None = None) -> dict:
                     spec["field_update_ticks"] = 2000 if quick else 6000
                 r = spawn(spec)
                 r.update(map=name, robots=n, threads=threads)
+                ticks = r.get("ticks") if threads == 1 else ticks
                 res["throughput"].append(r)
                 log("  " + _fmt_throughput(r))
+
+    rounds = 3 if quick else 5
+    log(f"2 threads against 1: {maps[0]}, the ticks of the 1-thread run above, {rounds} runs each, alternating")
+    res["two_threads"] = two_threads(res, maps[0], sizes, seconds, rounds)
+    for r in res["two_threads"]:
+        log(f"  N = {r['robots']:5d}  wall ms a tick, 1 thread " + " ".join(f"{v:.3f}" for v in r["one_thread_ms"])
+            + "  2 threads " + " ".join(f"{v:.3f}" for v in r["two_threads_ms"]))
 
     log(f"a robot's share of a tick: N = 16 and 256 over the same {WINDOW_TICKS} ticks ({maps[0]}, 1 thread)")
     res["window"] = []

@@ -39,12 +39,16 @@ def _throughput_rows(res: dict) -> list[tuple[str, str]]:
                 figure += f"; N = {r['robots']} not run ({r['error'].rsplit(': ', 1)[-1]})"
             rows.append((f"{_map_label(name)}, N = {sizes}, {_thread_word(threads)}", figure))
     first = first_map(res)
-    sizes = sorted({r["robots"] for r in res["throughput"] if r["map"] == first})
-    ratios = [(n, two_threads_ratio(res, n)) for n in sizes]
-    ratios = [(n, v) for n, v in ratios if v]
-    if ratios:
+    entries = [r for r in res.get("two_threads", []) if r["map"] == first]
+    if entries:
+        counts = sorted({len(v) for r in entries for v in (r["one_thread_ms"], r["two_threads_ms"])})
+        runs = str(counts[0]) if len(counts) == 1 else f"{counts[0]}-{counts[-1]}"
+        spread = max(max(v) / min(v) for r in entries for v in (r["one_thread_ms"], r["two_threads_ms"]))
         rows.append((f"2 threads against 1, wall time a tick, {_map_label(first)} N = "
-                     + " / ".join(str(n) for n, _ in ratios), " / ".join(f"{v:.2f}" for _, v in ratios) + "x"))
+                     + " / ".join(str(r["robots"]) for r in entries),
+                     " / ".join(f"{two_threads_ratio(res, r['robots']):.2f}" for r in entries)
+                     + f"x (medians of {runs} runs each, over the same ticks; the runs of one N and thread "
+                     f"count differ by up to {spread:.2f}x)"))
     return rows
 
 

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import statistics
 from dataclasses import dataclass
 from typing import Callable
 
@@ -20,10 +21,17 @@ def throughput_entry(res: dict, robots: int, threads: int = 1) -> dict | None:
                  and r["map"] == first and "error" not in r), None)
 
 
+def two_threads_entry(res: dict, robots: int) -> dict | None:
+    """The alternating 1- and 2-thread runs at N = robots on the suite's first map."""
+    first = first_map(res)
+    return next((r for r in res.get("two_threads", []) if r["robots"] == robots and r["map"] == first), None)
+
+
 def two_threads_ratio(res: dict, robots: int) -> float | None:
-    """Wall time of a tick on 2 threads over that on 1 (KTH, N = robots): what a user waits for."""
-    one, two = throughput_entry(res, robots), throughput_entry(res, robots, 2)
-    return two["ms_per_tick"] / one["ms_per_tick"] if one and two else None
+    """Median wall time of a tick on 2 threads over the median on 1 (KTH, N = robots, the same ticks): what
+    a user waits for. One pair of runs judges nothing: processes of the same code differ by a quarter."""
+    r = two_threads_entry(res, robots)
+    return statistics.median(r["two_threads_ms"]) / statistics.median(r["one_thread_ms"]) if r else None
 
 
 def _small_swarms_two_threads(res: dict) -> float | None:

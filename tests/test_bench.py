@@ -30,6 +30,14 @@ def result():
             {"map": "houseexpo-0a1b29db", "robots": 4096, "threads": 1,
              "error": "4096 robots do not fit in the start area of 0a1b: room for 2340"},
         ],
+        "two_threads": [
+            {"map": "kth-50010539", "robots": 16, "ticks": 8184, "one_thread_ms": [0.050, 0.070, 0.045],
+             "two_threads_ms": [0.052, 0.049, 0.060]},
+            {"map": "kth-50010539", "robots": 256, "ticks": 1016, "one_thread_ms": [0.500, 0.520, 0.400],
+             "two_threads_ms": [0.600, 0.590, 0.800]},
+            {"map": "kth-50010539", "robots": 4096, "ticks": 56, "one_thread_ms": [10.0, 12.0, 9.0],
+             "two_threads_ms": [5.0, 6.0, 4.0]},
+        ],
         "window": [{"map": "kth-50010539", "robots": n, "ticks": 8000, "cpu_robot_ticks_per_s": rate,
                     "cpu_ms_per_tick": n / rate * 1e3} for n, rate in ((16, 300_000.0), (256, 420_000.0))],
         "batch": [{"robots": 16, "envs": 20, "ticks": 1000, "threads": 2, "batched_s": 1.0, "sequential_s": 4.0,
@@ -45,7 +53,9 @@ def test_the_table_says_what_the_result_holds():
     assert ("320,000 / 512,000 / 409,600 robot-ticks per CPU-s (0.050 / 0.500 / 10.000 ms a tick)"
             in rows["KTH 50010539, N = 16 / 256 / 4096, 1 thread"])
     assert rows["HouseExpo 0a1b29db, N = 16, 1 thread"].endswith("N = 4096 not run (room for 2340) |")
-    assert "1.04 / 1.20 / 0.50x" in rows["2 threads against 1, wall time a tick, KTH 50010539 N = 16 / 256 / 4096"]
+    assert rows["2 threads against 1, wall time a tick, KTH 50010539 N = 16 / 256 / 4096"].endswith(
+        "1.04 / 1.20 / 0.50x (medians of 3 runs each, over the same ticks; the runs of one N and thread count differ "
+        "by up to 1.56x) |"), "medians of the alternating runs, not the first pair (0.052 / 0.050 at N = 16)"
     assert rows["a robot's share of a tick, KTH 50010539 N = 16 against N = 256, ticks 18-8017"].endswith(
         "1.40x (300,000 and 420,000 robot-ticks per CPU-s) |"), "over the window both share, not the throughput runs"
     assert "0.300 / 0.400 ms" in rows["D_f update, CPU time it adds to its tick, KTH 50010539 N = 16 / 256"]
@@ -150,3 +160,29 @@ def test_the_quick_reproduction_timing_reports_a_reproduction_that_could_not_run
 
     r = reproduce_time(tmp_path)  # a maps folder without the presets' maps
     assert "seconds" not in r and "cold_s" not in r and "not found" in r["error"]
+
+
+class CountingSim:
+    """What `_timed_steps` needs of a simulation: the chunks it was stepped in."""
+
+    max_ticks = 10_000
+
+    def __init__(self):
+        self.chunks = []
+
+    def step(self, ticks):
+        self.chunks.append(ticks)
+
+
+def test_a_run_given_ticks_steps_exactly_those_in_the_chunks_of_the_run_it_repeats():
+    from space_ti import runtime
+    from space_ti.bench import _timed_steps
+
+    runtime.init()
+    timed = CountingSim()
+    ticks, _, _ = _timed_steps(timed, seconds=0.0)
+    assert (ticks, timed.chunks) == (8, [8])
+    repeat = CountingSim()
+    assert _timed_steps(repeat, seconds=0.0, ticks=8 + 16 + 32)[0] == 56 and repeat.chunks == [8, 16, 32]
+    odd = CountingSim()
+    assert _timed_steps(odd, seconds=0.0, ticks=30)[0] == 30 and odd.chunks == [8, 16, 6]
