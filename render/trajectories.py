@@ -66,9 +66,11 @@ def run_methods(plan, methods: list[str], robots: int, ticks: list[int], seed: i
         if workers > 1 and len(methods) > 1:
             from space_ti.sweep.runner import each_in_fresh_worker
 
-            calls = [(plan, m, robots, ticks, seed, config, 1) for m in methods]
+            order = start_order(methods, config)
+            calls = [(plan, methods[k], robots, ticks, seed, config, 1) for k in order]
             runs: list = [None] * len(methods)
-            for k, run in each_in_fresh_worker(run_method, calls, workers):
+            for j, run in each_in_fresh_worker(run_method, calls, workers):
+                k = order[j]
                 runs[k] = run
                 bar.update(ticks[-1])
                 arrived(k, run)
@@ -81,6 +83,15 @@ def run_methods(plan, methods: list[str], robots: int, ticks: list[int], seed: i
         return runs
     finally:
         bar.close()
+
+
+def start_order(methods: list[str], config) -> list[int]:
+    """The rows' indices in the order their runs start on the workers: the methods that keep more shared
+    fields first (each is work every tick: SPACE and lane keep three, frontier one), ties as listed. With more
+    rows than workers the last row to start is then a short one, so the workers finish nearer together."""
+    from space_ti.methods import configured, method_class
+
+    return sorted(range(len(methods)), key=lambda k: -len(method_class(methods[k]).keeps(configured(methods[k], config))))
 
 
 def run_method(plan, method: str, robots: int, ticks: list[int], seed: int, config, threads: int | None = None,

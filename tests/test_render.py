@@ -228,6 +228,15 @@ def test_rows_run_in_worker_processes_give_the_same_figure(plan, runs, tmp_path)
     assert images[0].shape == images[1].shape and np.array_equal(images[0], images[1])
 
 
+def test_rows_that_keep_more_fields_start_first_and_ties_keep_their_order():
+    from space_ti.config import SimConfig
+    from space_ti.render.trajectories import start_order
+
+    methods = ["frontier", "mmpf", "alloc", "lane", "space", "random"]
+    assert start_order(methods, SimConfig()) == [3, 4, 1, 2, 0, 5]
+    assert start_order(["lane+density", "space", "frontier"], SimConfig()) == [1, 0, 2], "lane on MMPF's terms"
+
+
 @pytest.mark.parametrize("suffix", [".png", ".pdf", ".svg"])
 def test_grid_figure_has_rows_by_columns_equal_panels(plan, runs, tmp_path, suffix):
     from space_ti.render.trajectories import panel_images, save_grid
