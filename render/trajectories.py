@@ -91,7 +91,10 @@ def start_order(methods: list[str], config) -> list[int]:
     rows than workers the last row to start is then a short one, so the workers finish nearer together."""
     from space_ti.methods import configured, method_class
 
-    return sorted(range(len(methods)), key=lambda k: -len(method_class(methods[k]).keeps(configured(methods[k], config))))
+    def fields(k: int) -> int:
+        return len(method_class(methods[k]).keeps(configured(methods[k], config)))
+
+    return sorted(range(len(methods)), key=lambda k: -fields(k))
 
 
 def run_method(plan, method: str, robots: int, ticks: list[int], seed: int, config, threads: int | None = None,

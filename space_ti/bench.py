@@ -238,8 +238,8 @@ def spawn(spec: dict, env: dict | None = None) -> dict:
 def two_threads(res: dict, name: str, sizes, seconds: float, rounds: int) -> list[dict]:
     """Wall milliseconds a tick on 1 and on 2 threads, `rounds` processes each, alternating, over the ticks
     the 1-thread throughput run stepped (that pair is the first round). One process of the same code and
-    ticks can run a quarter faster or slower than the next on this kind of machine, so the targets compare
-    medians, not one pair."""
+    ticks can run up to 1.5x as long as the next on this kind of machine, so the targets compare medians,
+    not one pair."""
     out = []
     for n in sizes:
         pair = {t: next((r for r in res["throughput"] if r["map"] == name and r["robots"] == n and r["threads"] == t

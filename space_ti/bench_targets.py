@@ -29,7 +29,7 @@ def two_threads_entry(res: dict, robots: int) -> dict | None:
 
 def two_threads_ratio(res: dict, robots: int) -> float | None:
     """Median wall time of a tick on 2 threads over the median on 1 (KTH, N = robots, the same ticks): what
-    a user waits for. One pair of runs judges nothing: processes of the same code differ by a quarter."""
+    a user waits for. One pair of runs judges nothing: processes of the same code differ by up to 1.5x."""
     r = two_threads_entry(res, robots)
     return statistics.median(r["two_threads_ms"]) / statistics.median(r["one_thread_ms"]) if r else None
 
