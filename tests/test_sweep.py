@@ -174,6 +174,22 @@ def test_the_presets_of_one_study_share_one_room(tmp_path):
     assert {t.min_cells for t in shared} == {large_room} != {small_room}
 
 
+def test_reproduce_runs_both_presets_as_one_sweep_each_run_under_its_preset(tmp_path, monkeypatch, capsys):
+    from space_ti.cli import main
+    from space_ti.commands import reproduce
+
+    homes = tiny(tmp_path, "homes", seeds=1, batch=1)
+    floors = tmp_path / "floors.toml"
+    floors.write_text('dataset = "KTH"\n' + homes.read_text().replace('"procedural:1"', '"procedural:2"'))
+    monkeypatch.setattr(reproduce, "PAPER_PRESETS", (str(homes), str(floors)))
+    assert main(["reproduce", "-o", str(tmp_path / "rep"), "--workers", "2", "--quiet"]) == 0
+    stored = rows(tmp_path / "rep" / "results.sqlite")
+    assert sorted((r["map_spec"], r["sweep"]) for r in stored.values()) == [("procedural:1", "homes"),
+                                                                           ("procedural:2", "floors")]
+    summaries = [line for line in capsys.readouterr().out.splitlines() if "runs done" in line]
+    assert len(summaries) == 1 and summaries[0].startswith("homes and floors: 2 runs done, 0 failed"), summaries
+
+
 def test_unknown_keys_are_errors_naming_the_key(tmp_path):
     base = tiny(tmp_path, "ok").read_text()
     for extra, key in (("colour = 1\n", "colour"), ("[quick]\nmapz = []\n", "mapz")):

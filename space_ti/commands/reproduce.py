@@ -35,9 +35,7 @@ def main(args) -> int:
     out.mkdir(parents=True, exist_ok=True)
     db = out / "results.sqlite"
     check_writable(str(db))
-    failed = 0
-    for preset, tasks in planned:
-        failed += sweep_tasks(preset, tasks, args, str(db)).failed
+    failed = sweep_tasks(planned, args, str(db)).failed
     paths = report(str(db), str(out), paper=paper)
     print(f"Table I: {paths['table1.md']}  Fig. 1: {paths['fig1.png']}  (database {db}; rerun to resume)")
     return 1 if failed else 0

@@ -91,22 +91,33 @@ def sweep_preset(preset_name: str, args, db: str, *, all_maps: bool = False, bat
     from space_ti.io import check_writable
 
     check_writable(db)
-    return sweep_tasks(*planned_preset(preset_name, args, all_maps=all_maps, batch_seeds=batch_seeds), args, db)
+    return sweep_tasks([planned_preset(preset_name, args, all_maps=all_maps, batch_seeds=batch_seeds)], args, db)
 
 
-def sweep_tasks(preset, tasks: list, args, db: str):
-    """Run a preset's planned tasks into `db`, printing what it runs and then its summary."""
+def sweep_tasks(planned: list[tuple], args, db: str):
+    """Run presets' planned tasks, [(preset, tasks), ...], into `db` as one sweep, each run stored under its
+    preset's name: a worker keeps its state from one preset's tasks to the other's where their state keys
+    agree, and the workers finish together rather than once per preset. Prints what each preset runs, then
+    the summary."""
     from space_ti.sweep.report import counted
     from space_ti.sweep.runner import default_workers, run_sweep
 
-    runs = sum(len(t.runs) for t in tasks)
     workers = args.workers or default_workers()
-    maps = len({t.map_spec for t in tasks})
-    print(f"{preset.name}: {counted(runs, 'run')} ({counted(maps, 'map')}, {counted(len(tasks), 'task')}) into "
-          f"{db} with {counted(workers, args.executor + ' worker')}", flush=True)
-    stats = run_sweep(tasks, db, sweep=preset.name, workers=workers, executor=args.executor,
-                      scheduler=args.scheduler, retry_failed=args.retry_failed, quiet=args.quiet)
-    summary = f"{preset.name}: {stats.done} runs done, {stats.failed} failed, {stats.skipped} already stored"
+    preset_of: dict[str, str] = {}
+    unique: dict[tuple, object] = {}  # a run two presets share runs once
+    for preset, tasks in planned:
+        runs = sum(len(t.runs) for t in tasks)
+        maps = len({t.map_spec for t in tasks})
+        print(f"{preset.name}: {counted(runs, 'run')} ({counted(maps, 'map')}, {counted(len(tasks), 'task')}) into "
+              f"{db} with {counted(workers, args.executor + ' worker')}", flush=True)
+        for t in tasks:
+            unique.setdefault(tuple(r.key for r in t.runs), t)
+            preset_of.update((r.key, preset.name) for r in t.runs)
+    stats = run_sweep(list(unique.values()), db, sweep=lambda task: preset_of[task.runs[0].key], workers=workers,
+                      executor=args.executor, scheduler=args.scheduler, retry_failed=args.retry_failed,
+                      quiet=args.quiet)
+    name = " and ".join(preset.name for preset, _ in planned)
+    summary = f"{name}: {stats.done} runs done, {stats.failed} failed, {stats.skipped} already stored"
     if stats.done + stats.failed == 0:
         print(f"{summary}; nothing left to run")
         return stats

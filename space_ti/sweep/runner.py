@@ -12,6 +12,7 @@ from contextlib import contextmanager
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass
+from typing import Callable
 
 from space_ti.errors import SpaceError
 from space_ti.sweep.db import Store, result_row
@@ -236,8 +237,11 @@ def _dask(todo: list[Task], workers: int, scheduler: str | None, consume) -> Non
 EXECUTORS = ("local", "dask")
 
 
-def run_sweep(tasks: list[Task], db_path, *, sweep: str, workers: int, executor: str = "local",
-              scheduler: str | None = None, retry_failed: bool = False, quiet: bool = False) -> SweepStats:
+def run_sweep(tasks: list[Task], db_path, *, sweep: str | Callable[[Task], str], workers: int,
+              executor: str = "local", scheduler: str | None = None, retry_failed: bool = False,
+              quiet: bool = False) -> SweepStats:
+    """Run the tasks' runs not yet stored into the database; `sweep` names the sweep each run is stored
+    under, one name for all or a function of the task."""
     if executor not in EXECUTORS:
         raise SpaceError(f"unknown executor {executor!r} (choose from {', '.join(EXECUTORS)})")
     store = Store(db_path)
@@ -250,7 +254,7 @@ def run_sweep(tasks: list[Task], db_path, *, sweep: str, workers: int, executor:
         start = time.perf_counter()
 
         def consume(task: Task, out: dict) -> None:
-            _store_result(store, task, sweep, out, stats)
+            _store_result(store, task, sweep if isinstance(sweep, str) else sweep(task), out, stats)
             stats.seconds = time.perf_counter() - start
             progress.update(stats, len(out["results"]))
 
