@@ -22,7 +22,7 @@ import time
 from space_ti.bench_calib import calibration_trial, format_trial
 from space_ti.bench_figure import figure_time, format_figure, format_reproduce, reproduce_time
 from space_ti.bench_sweep import format_sweep, sweep_projection
-from space_ti.bench_targets import targets
+from space_ti.bench_targets import targets, throughput_entry
 from space_ti.paths import maps_dir
 from space_ti.presets import PAPER_PRESETS  # noqa: F401  (the CLI checks the maps of bench.PAPER_PRESETS)
 
@@ -235,25 +235,25 @@ def spawn(spec: dict, env: dict | None = None) -> dict:
     return out
 
 
-def two_threads(res: dict, name: str, sizes, seconds: float, rounds: int) -> list[dict]:
-    """Wall milliseconds a tick on 1 and on 2 threads, `rounds` processes each, alternating, over the ticks
-    the 1-thread throughput run stepped (that pair is the first round). One process of the same code and
-    ticks can run up to 1.5x as long as the next on this kind of machine, so the targets compare medians,
-    not one pair."""
+def two_threads(res: dict, sizes, seconds: float, rounds: int) -> list[dict]:
+    """Wall milliseconds a tick on 1 and on 2 threads on the suite's first map, `rounds` processes each,
+    alternating, over the ticks the 1-thread throughput run stepped (that pair is the first round). One
+    process of the same code and ticks can run up to 1.5x as long as the next on this kind of machine, so
+    the targets compare medians, not one pair."""
     out = []
     for n in sizes:
-        pair = {t: next((r for r in res["throughput"] if r["map"] == name and r["robots"] == n and r["threads"] == t
-                         and "error" not in r), None) for t in (1, 2)}
-        if not (pair[1] and pair[2]) or pair[1]["ticks"] != pair[2]["ticks"]:
+        pair = {t: throughput_entry(res, n, t) for t in (1, 2)}
+        if not (pair[1] and pair[2]):
             continue
         ms = {t: [pair[t]["ms_per_tick"]] for t in (1, 2)}
         for _ in range(rounds - 1):
             for t in (1, 2):
-                r = spawn(dict(kind="throughput", map=name, robots=n, threads=t, seconds=seconds,
+                r = spawn(dict(kind="throughput", map=pair[1]["map"], robots=n, threads=t, seconds=seconds,
                                ticks=pair[1]["ticks"]))
                 if "error" not in r:
                     ms[t].append(r["ms_per_tick"])
-        out.append(dict(map=name, robots=n, ticks=pair[1]["ticks"], one_thread_ms=ms[1], two_threads_ms=ms[2]))
+        out.append(dict(map=pair[1]["map"], robots=n, ticks=pair[1]["ticks"], one_thread_ms=ms[1],
+                        two_threads_ms=ms[2]))
     return out
 
 
@@ -284,7 +284,7 @@ def suite(quick: bool, log=print, baseline_python: str | None = None) -> dict:
 
     rounds = 3 if quick else 5
     log(f"2 threads against 1: {maps[0]}, the ticks of the 1-thread run above, {rounds} runs each, alternating")
-    res["two_threads"] = two_threads(res, maps[0], sizes, seconds, rounds)
+    res["two_threads"] = two_threads(res, sizes, seconds, rounds)
     for r in res["two_threads"]:
         log(f"  N = {r['robots']:5d}  wall ms a tick, 1 thread " + " ".join(f"{v:.3f}" for v in r["one_thread_ms"])
             + "  2 threads " + " ".join(f"{v:.3f}" for v in r["two_threads_ms"]))
