@@ -226,35 +226,37 @@ def reachable_mask(occ: np.ndarray, cell: float, radius: float, start: tuple[int
     return grown & (occ == 0)
 
 
-def geodesic_steps(mask: np.ndarray, start: tuple[int, int], limit: int | None = None) -> np.ndarray:
-    """4-connected BFS step count from start within mask (-1 where unreachable, or beyond `limit` steps)."""
+def _bfs_levels(mask: np.ndarray, start: tuple[int, int]):
+    """(steps, flat cell ids) of each level of a 4-connected BFS from start within mask, nearest first."""
     h, w = mask.shape
     flat = mask.ravel()
-    dist = np.full(h * w, -1, np.int64)
-    s = start[0] * w + start[1]
-    dist[s] = 0
-    front = np.array([s])
+    seen = np.zeros(h * w, bool)
+    front = np.array([start[0] * w + start[1]])
+    seen[front] = True
     step = 0
-    while front.size and (limit is None or step < limit):
+    while front.size:
+        yield step, front
         step += 1
         x = front % w
         cand = np.concatenate([front[x > 0] - 1, front[x < w - 1] + 1, front - w, front + w])
         cand = cand[(cand >= 0) & (cand < h * w)]
-        cand = np.unique(cand[flat[cand] & (dist[cand] < 0)])
-        dist[cand] = step
-        front = cand
-    return dist.reshape(h, w)
+        front = np.unique(cand[flat[cand] & ~seen[cand]])
+        seen[front] = True
 
 
-def place_robots(occ: np.ndarray, cell: float, radius: float, n: int, start: tuple[int, int],
-                 gap: float = 0.05, name: str = "the map") -> np.ndarray:
-    """(n, 2) world positions on a hex lattice around the start, nearest (geodesically) first."""
-    if n <= 0:
-        raise SpaceError(f"number of robots must be positive, got {n}")
-    cs = cspace_mask(occ, cell, radius)
-    comp = _component_at(cs, start)
-    steps = geodesic_steps(comp, start)
-    s = 2 * radius + gap
+def geodesic_steps(mask: np.ndarray, start: tuple[int, int], limit: int | None = None) -> np.ndarray:
+    """4-connected BFS step count from start within mask (-1 where unreachable, or beyond `limit` steps)."""
+    dist = np.full(mask.size, -1, np.int64)
+    for step, front in _bfs_levels(mask, start):
+        if limit is not None and step > limit:
+            break
+        dist[front] = step
+    return dist.reshape(mask.shape)
+
+
+def _lattice(comp: np.ndarray, cell: float, s: float, start: tuple[int, int]):
+    """The hex lattice of spacing s through the start cell's centre over comp's bounding box: the points (x,
+    y) and cells (cx, cy) of those whose cell lies in comp."""
     x0, y0 = (start[1] + 0.5) * cell, (start[0] + 0.5) * cell
     ys, xs = np.nonzero(comp)
     ny = int(math.ceil(max(abs(ys.min() - start[0]), abs(ys.max() - start[0]) + 1) * cell / (s * math.sqrt(3) / 2))) + 1
@@ -263,12 +265,17 @@ def place_robots(occ: np.ndarray, cell: float, radius: float, n: int, start: tup
     px = (x0 + s * (i + 0.5 * (j % 2))).ravel()
     py = (y0 + s * j * math.sqrt(3) / 2).ravel()
     cx, cy = np.floor(px / cell).astype(np.int64), np.floor(py / cell).astype(np.int64)
-    h, w = occ.shape
+    h, w = comp.shape
     ok = (cx >= 0) & (cx < w) & (cy >= 0) & (cy < h)
     px, py, cx, cy = px[ok], py[ok], cx[ok], cy[ok]
     ok = comp[cy, cx]
-    px, py, cx, cy = px[ok], py[ok], cx[ok], cy[ok]
-    # A lattice point off its cell centre can be closer to a wall than the cell centre: check the disk exactly.
+    return px[ok], py[ok], cx[ok], cy[ok]
+
+
+def _clear_of_walls(occ: np.ndarray, cell: float, radius: float, px, py, cx, cy) -> np.ndarray:
+    """Whether each disk of `radius` at (px, py), in cell (cx, cy), clears every obstacle square: a point
+    off its cell centre can be closer to a wall than the centre, which the configuration space judged."""
+    h, w = occ.shape
     k = int(math.ceil(radius / cell)) + 1
     clear = np.ones(len(px), bool)
     for dy in range(-k, k + 1):
@@ -278,11 +285,64 @@ def place_robots(occ: np.ndarray, cell: float, radius: float, n: int, start: tup
             gx = np.maximum(np.maximum(ox * cell - px, px - (ox + 1) * cell), 0.0)
             gy = np.maximum(np.maximum(oy * cell - py, py - (oy + 1) * cell), 0.0)
             clear &= ~(hit & (np.hypot(gx, gy) < radius))
-    px, py, cx, cy = px[clear], py[clear], cx[clear], cy[clear]
-    if len(px) < n:
-        raise SpaceError(f"{n} robots do not fit in the start area of {name}: room for {len(px)}")
-    order = np.lexsort((px, py, np.hypot(px - x0, py - y0), steps[cy, cx]))
-    return np.stack([px[order[:n]], py[order[:n]]], axis=1)
+    return clear
+
+
+def _points_in(by_cell: np.ndarray, first: np.ndarray, cells: np.ndarray) -> np.ndarray:
+    """The points of the given cells, from a grouping of points by cell (`by_cell`, offsets `first`)."""
+    counts = first[cells + 1] - first[cells]
+    cells, counts = cells[counts > 0], counts[counts > 0]
+    offsets = np.arange(counts.sum()) - np.repeat(np.cumsum(counts) - counts, counts)
+    return by_cell[np.repeat(first[cells], counts) + offsets]
+
+
+def place_robots(occ: np.ndarray, cell: float, radius: float, n: int, start: tuple[int, int],
+                 gap: float = 0.05, name: str = "the map") -> np.ndarray:
+    """(n, 2) world positions on a hex lattice around the start, nearest (geodesically) first.
+
+    The order is (BFS steps, distance, y, x), so the first n points are among those of any first BFS levels
+    that hold n points clear of walls: the wave stops there, a few metres out, instead of crossing the map
+    (on a campus floor that was most of a run's set-up)."""
+    if n <= 0:
+        raise SpaceError(f"number of robots must be positive, got {n}")
+    comp = _component_at(cspace_mask(occ, cell, radius), start)
+    px, py, cx, cy = _lattice(comp, cell, 2 * radius + gap, start)
+    h, w = occ.shape
+    # The lattice points of each cell, in the order of `by_cell`, from first[c] to first[c + 1].
+    by_cell = np.argsort(cy * w + cx, kind="stable")
+    first = np.concatenate([[0], np.cumsum(np.bincount(cy * w + cx, minlength=h * w))])
+    kept, kept_steps = [], []  # the points found clear of walls, and their BFS steps
+    reached, steps = [], []  # the points reached since the last check
+    found, due = 0, n  # the next wall check comes when `due` points wait, doubled while too few are clear
+
+    def check():
+        nonlocal found
+        pts, lv = np.concatenate(reached), np.concatenate(steps)
+        ok = _clear_of_walls(occ, cell, radius, px[pts], py[pts], cx[pts], cy[pts])
+        kept.append(pts[ok])
+        kept_steps.append(lv[ok])
+        found += int(ok.sum())
+        reached.clear()
+        steps.clear()
+
+    for level, front in _bfs_levels(comp, start):
+        here = _points_in(by_cell, first, front)
+        reached.append(here)
+        steps.append(np.full(here.size, level))
+        if sum(r.size for r in reached) >= due:
+            check()
+            if found >= n:
+                break
+            due *= 2
+    else:
+        check()
+    if found < n:
+        raise SpaceError(f"{n} robots do not fit in the start area of {name}: room for {found}")
+    chosen, chosen_steps = np.concatenate(kept), np.concatenate(kept_steps)
+    x0, y0 = (start[1] + 0.5) * cell, (start[0] + 0.5) * cell
+    qx, qy = px[chosen], py[chosen]
+    order = np.lexsort((qx, qy, np.hypot(qx - x0, qy - y0), chosen_steps))
+    return np.stack([qx[order[:n]], qy[order[:n]]], axis=1)
 
 
 def describe(plan, radius: float = SimConfig.robot_radius) -> dict:

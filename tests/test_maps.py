@@ -544,6 +544,53 @@ def test_start_reachable_place():
     assert np.array_equal(pos, place_robots(p.occ, p.cell, r, 100, s))
 
 
+def _placed_by_full_order(occ, cell, radius, n, start, gap):
+    """place_robots by its definition: every lattice point of the start's component that clears the walls,
+    ordered by (BFS steps over the whole component, distance, y, x)."""
+    from space_ti.maps.layout import geodesic_steps
+
+    comp = cspace_mask(occ, cell, radius)
+    _, labels = cv2.connectedComponents(comp.astype(np.uint8), connectivity=4)
+    comp = labels == labels[start]
+    steps = geodesic_steps(comp, start)
+    s = 2 * radius + gap
+    x0, y0 = (start[1] + 0.5) * cell, (start[0] + 0.5) * cell
+    j, i = np.mgrid[-400:401, -400:401]
+    px = (x0 + s * (i + 0.5 * (j % 2))).ravel()
+    py = (y0 + s * j * np.sqrt(3) / 2).ravel()
+    cx, cy = np.floor(px / cell).astype(int), np.floor(py / cell).astype(int)
+    h, w = occ.shape
+    ok = (cx >= 0) & (cx < w) & (cy >= 0) & (cy < h)
+    px, py, cx, cy = px[ok], py[ok], cx[ok], cy[ok]
+    ok = comp[cy, cx]
+    px, py, cx, cy = px[ok], py[ok], cx[ok], cy[ok]
+    ok = np.ones(len(px), bool)
+    k = int(np.ceil(radius / cell)) + 1  # obstacle squares farther off cannot reach the disk
+    for oy in range(-k, k + 1):
+        for ox in range(-k, k + 1):
+            wx, wy = np.clip(cx + ox, 0, w - 1), np.clip(cy + oy, 0, h - 1)
+            gx = np.maximum(np.maximum(wx * cell - px, px - (wx + 1) * cell), 0)
+            gy = np.maximum(np.maximum(wy * cell - py, py - (wy + 1) * cell), 0)
+            ok &= ~((occ[wy, wx] == 1) & (np.hypot(gx, gy) < radius))
+    px, py, cx, cy = px[ok], py[ok], cx[ok], cy[ok]
+    order = np.lexsort((px, py, np.hypot(px - x0, py - y0), steps[cy, cx]))
+    return np.stack([px[order], py[order]], axis=1)
+
+
+@pytest.mark.parametrize("cell, gap", [(0.1, 0.05), (0.1, 0.2), (0.3, 0.0), (0.6, 0.0)])
+def test_place_robots_is_the_full_order_cut_at_n(cell, gap):
+    """The wave that stops once enough points are found picks what ordering every point would: also where a
+    coarse cell holds several lattice points, and for every count up to all that fit."""
+    p = procedural_map(seed=1, cell=cell)
+    r = 0.085
+    s = start_point(p.occ, cspace_mask(p.occ, p.cell, r))
+    full = _placed_by_full_order(p.occ, p.cell, r, 0, s, gap)
+    for n in sorted({1, 2, 7, 16, 64, 256, len(full) // 2, len(full)}):
+        assert np.array_equal(place_robots(p.occ, p.cell, r, n, s, gap=gap), full[:n]), n
+    with pytest.raises(SpaceError, match=f"room for {len(full)}"):
+        place_robots(p.occ, p.cell, r, len(full) + 1, s, gap=gap)
+
+
 def test_place_robots_too_many(tmp_path):
     f = tmp_path / "small.json"
     f.write_text(json.dumps({"verts": [[0, 0], [1, 0], [1, 1], [0, 1]]}))
