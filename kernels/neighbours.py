@@ -1,11 +1,12 @@
 """Spatial hash for neighbour queries: robots counting-sorted by bucket, in robot order within a bucket.
 
 Buckets are square, `consts[C.bucket]` metres on a side, with row-major ids over the map. The table tiles
-the map: slot (bx mod cols, by mod rows) of a cols x rows tile about twice the swarm's side when packed,
-so buckets share a slot only if a tile apart, and never within a crowd, whose queries therefore read few
-entries of other buckets (docs/performance.md compares a multiplicative hash). A query reads each row of
-its span as runs of consecutive slots and checks each entry's bucket id, so sharing a slot never
-duplicates or invents a neighbour; entries come in bucket order, robot order within a bucket, whatever the table.
+the map: slot (bx mod cols, by mod rows) of a cols x rows tile 2 to 9 times the swarm's side when packed
+(`hash_slots`), so buckets share a slot only if a tile apart, and never within a crowd, whose queries
+therefore read few entries of other buckets (docs/performance.md compares a multiplicative hash). A query
+reads each row of its span as runs of consecutive slots and checks each entry's bucket id, so sharing a
+slot never duplicates or invents a neighbour; entries come in bucket order, robot order within a bucket,
+whatever the table and its size.
 Building is O(N + table) per environment and serial, hence deterministic.
 """
 

@@ -142,8 +142,13 @@ def robot_capacity(robots: int) -> int:
 
 
 def hash_slots(robots: int) -> int:
-    """Spatial-hash slots for N robots: a power of two, about four per robot, so few buckets collide."""
-    return _power_of_two(4 * robots, 64)
+    """Spatial-hash slots for N robots, a power of two: 64 a robot up to 4,096 slots, at least four a robot.
+    Once a swarm spreads beyond the table's tile, a query reads the entries of buckets a tile apart too and
+    mispredicts on each (at four a robot a spread-out N = 256's react query read 15 entries for 3.6 in its
+    span), while each build clears the table twice a tick. Measured in one process (docs/performance.md),
+    4,096 slots cut the tick by 3-24 % at N = 16 ... 256; at N = 1024 sixteen a robot saved 5 % once spread
+    and cost 6 % in the start crowd, so four stay. A query reads entries in an order the table does not set."""
+    return _power_of_two(max(4 * robots, min(64 * robots, 4096)), 64)
 
 
 def hash_tile_columns(slots: int) -> int:

@@ -6,6 +6,7 @@ its own, on inputs chosen here rather than reached by a simulation.
 
 import math
 from collections import deque
+from contextlib import contextmanager
 from pathlib import Path
 
 import numpy as np
@@ -272,14 +273,30 @@ def visit_order(st: ti.template(), i: ti.i32, radius: ti.f32, out: ti.template()
     return n
 
 
-# A 4.5 m query spans more bucket columns than the test state's hash tile has (16), so a row is read as
-# several runs and reaches some slots twice.
+# A 4.5 m query spans more bucket columns (37) than the smaller tables' tiles have (8 and 16), so a row is
+# read as several runs and reaches some slots twice; the state's own table (64 columns) holds the map.
 QUERIES = ((W * CELL, 0.5), (1.0, 0.2), (0.6, 0.8), (W * CELL, 0.17), (W * CELL, 4.5))
+TABLES = (64, 256, S.hash_slots(N))
 
 
-def test_neighbour_pairs_from_the_hash_match_brute_force(grid, rng):
+@contextmanager
+def hash_table(st, slots: int):
+    """The state's spatial hash with `slots` slots (at most its capacity) inside the block."""
+    dims = st.dims.to_numpy()
+    resized = dims.copy()
+    resized[[S.D_HASH, S.D_HASH_COLS]] = slots, S.hash_tile_columns(slots)
+    st.dims.from_numpy(resized)
+    try:
+        yield
+    finally:
+        st.dims.from_numpy(dims)
+
+
+@pytest.mark.parametrize("slots", TABLES)
+def test_neighbour_pairs_from_the_hash_match_brute_force(grid, rng, slots):
     """Each query finds every robot within its radius, once: a robot missed or read twice changes the count."""
     _, st = grid
+    assert S.hash_tile_columns(TABLES[1]) < int(math.ceil(2 * 4.5 / 0.25)) + 1 < S.hash_tile_columns(TABLES[2])
     out = ti.field(ti.i32, shape=N)
     for spread, radius in QUERIES:
         pos = (rng.random((N, 2)) * spread).astype(np.float32)
@@ -287,22 +304,25 @@ def test_neighbour_pairs_from_the_hash_match_brute_force(grid, rng):
         st.pos.from_numpy(pos[None])
         d = np.linalg.norm(pos[None].astype(np.float64) - pos[:, None], axis=-1)
         got = 0
-        for i in range(N):
-            n = visit_order(st, i, radius, out)
-            js = out.to_numpy()[:n]
-            got += int(((js > i) & (d[i, js] < radius)).sum())
+        with hash_table(st, slots):
+            for i in range(N):
+                n = visit_order(st, i, radius, out)
+                js = out.to_numpy()[:n]
+                got += int(((js > i) & (d[i, js] < radius)).sum())
         assert got == int(np.triu(d < radius, k=1).sum())
 
 
-def test_a_query_reads_its_span_in_bucket_order_then_robot_order(grid, rng):
-    """What sums over neighbours add up in, so results cannot depend on how buckets share slots."""
+@pytest.mark.parametrize("slots", TABLES)
+def test_a_query_reads_its_span_in_bucket_order_then_robot_order(grid, rng, slots):
+    """What sums over neighbours add up in, so results cannot depend on how buckets share slots, nor on the
+    size of the table."""
     _, st = grid
-    assert S.hash_tile_columns(S.hash_slots(N)) < int(math.ceil(2 * 4.5 / 0.25)) + 1
     out = ti.field(ti.i32, shape=N)
     for spread, radius in QUERIES:
         st.pos.from_numpy((rng.random((N, 2)) * spread).astype(np.float32)[None])
         for i in (0, N // 2):
-            n = visit_order(st, i, radius, out)
+            with hash_table(st, slots):
+                n = visit_order(st, i, radius, out)
             bucket = st.bucket_of.to_numpy()[0, :N]
             cols = st.dims.to_numpy()[S.D_BUCKET_COLS]
             bx, by = bucket % cols, bucket // cols
