@@ -317,6 +317,8 @@ def place_robots(occ: np.ndarray, cell: float, radius: float, n: int, start: tup
 
     def check():
         nonlocal found
+        if not reached:  # the last level came with the last check
+            return
         pts, lv = np.concatenate(reached), np.concatenate(steps)
         ok = _clear_of_walls(occ, cell, radius, px[pts], py[pts], cx[pts], cy[pts])
         kept.append(pts[ok])

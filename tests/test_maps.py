@@ -591,6 +591,22 @@ def test_place_robots_is_the_full_order_cut_at_n(cell, gap):
         place_robots(p.occ, p.cell, r, len(full) + 1, s, gap=gap)
 
 
+def test_place_robots_in_a_corridor_whose_lattice_points_mostly_touch_its_walls():
+    """Every count up to all that fit, and one more: the last BFS levels may find too few clear points, and
+    the wave then ends on a check already made."""
+    occ = np.ones((7, 11), np.uint8)
+    occ[3, 1:10] = 0
+    occ[1:6, 5] = 0
+    start, r, gap = (3, 5), 0.4, 0.05
+    full = _placed_by_full_order(occ, 1.0, r, 0, start, gap)
+    assert 0 < len(full) < 40
+    for n in range(1, len(full) + 1):
+        assert np.array_equal(place_robots(occ, 1.0, r, n, start, gap=gap), full[:n]), n
+    for n in range(len(full) + 1, 3 * len(full)):
+        with pytest.raises(SpaceError, match=f"room for {len(full)}$"):
+            place_robots(occ, 1.0, r, n, start, gap=gap)
+
+
 def test_place_robots_too_many(tmp_path):
     f = tmp_path / "small.json"
     f.write_text(json.dumps({"verts": [[0, 0], [1, 0], [1, 1], [0, 1]]}))
