@@ -544,7 +544,7 @@ def test_start_reachable_place():
     assert np.array_equal(pos, place_robots(p.occ, p.cell, r, 100, s))
 
 
-def _placed_by_full_order(occ, cell, radius, n, start, gap):
+def _placed_by_full_order(occ, cell, radius, start, gap):
     """place_robots by its definition: every lattice point of the start's component that clears the walls,
     ordered by (BFS steps over the whole component, distance, y, x)."""
     from space_ti.maps.layout import geodesic_steps
@@ -584,7 +584,7 @@ def test_place_robots_is_the_full_order_cut_at_n(cell, gap):
     p = procedural_map(seed=1, cell=cell)
     r = 0.085
     s = start_point(p.occ, cspace_mask(p.occ, p.cell, r))
-    full = _placed_by_full_order(p.occ, p.cell, r, 0, s, gap)
+    full = _placed_by_full_order(p.occ, p.cell, r, s, gap)
     for n in sorted({1, 2, 7, 16, 64, 256, len(full) // 2, len(full)}):
         assert np.array_equal(place_robots(p.occ, p.cell, r, n, s, gap=gap), full[:n]), n
     with pytest.raises(SpaceError, match=f"room for {len(full)}"):
@@ -598,7 +598,7 @@ def test_place_robots_in_a_corridor_whose_lattice_points_mostly_touch_its_walls(
     occ[3, 1:10] = 0
     occ[1:6, 5] = 0
     start, r, gap = (3, 5), 0.4, 0.05
-    full = _placed_by_full_order(occ, 1.0, r, 0, start, gap)
+    full = _placed_by_full_order(occ, 1.0, r, start, gap)
     assert 0 < len(full) < 40
     for n in range(1, len(full) + 1):
         assert np.array_equal(place_robots(occ, 1.0, r, n, start, gap=gap), full[:n]), n
