@@ -48,6 +48,27 @@ def wavefront(st: ti.template(), b: ti.i32, queue: ti.template(), tail: ti.i32, 
 
 
 @ti.func
+def flood(st: ti.template(), b: ti.i32, queue: ti.template(), tail: ti.i32, grid: ti.template(), row: ti.i32,
+          open_value: ti.i32, step: ti.template()):
+    """A wavefront whose cells join at their first offer: breadth first from the `tail` cells queued in
+    queue[b, :], each cell c taken from the queue gives every neighbour still holding `open_value` the value
+    grid[row, c] + step. The caller marks with `open_value` the cells the wave may reach, and no others, so a
+    neighbour is judged by one read where `wavefront` also reads the map."""
+    W = st.dims[D_W]
+    head = 0
+    while head < tail:
+        c = queue[b, head]
+        head += 1
+        v = grid[row, c] + step
+        for k in ti.static(range(4)):
+            n = c + ti.static(NEIGHBOURS4[k][0]) + ti.static(NEIGHBOURS4[k][1]) * W
+            if grid[row, n] == open_value:
+                grid[row, n] = v
+                queue[b, tail] = n
+                tail += 1
+
+
+@ti.func
 def nearer(st: ti.template(), b: ti.i32, grid: ti.template(), row: ti.i32, v: ti.i32, n: ti.i32) -> ti.i32:
     """A distance wave: a traversable cell farther than v + 1 takes that distance."""
     joined = 0

@@ -5,6 +5,9 @@ procedural building at 16 robots for the whole-run tests, a fork map and a corri
 No `from __future__ import annotations` here: the test method below has Taichi functions.
 """
 
+import collections
+
+import cv2
 import numpy as np
 import pytest
 import taichi as ti
@@ -287,6 +290,67 @@ def test_alloc_splits_robots_that_frontier_sends_together():
     far, near = first[r], first[1 - r]
     assert dist[far, cells[r]] < dist[far, cells[1 - r]]
     assert dist[far, cells[r]] > dist[near, cells[r]] and dist[far, cells[1 - r]] > dist[near, cells[1 - r]]
+
+
+def minpos_reference(known: np.ndarray, walkable: np.ndarray, dist_f: np.ndarray, kmax: int) -> list[np.ndarray]:
+    """The kept clusters' distance fields (FAR where unreachable) by the definition in space_ti/methods/alloc.py,
+    from scratch: components of the frontier cells, the kmax largest kept (ties: the first in row-major order),
+    every frontier cell labelled by the kept cluster whose label wave reaches it first, and a BFS from each."""
+    H, W = known.shape
+    frontier = (dist_f == 0).reshape(-1)
+    n, comp = cv2.connectedComponents((dist_f == 0).astype(np.uint8), connectivity=8)
+    comp = comp.reshape(-1)
+    first = {int(comp[c]): c for c in np.nonzero(frontier)[0][::-1]}
+    sizes = np.bincount(comp[frontier], minlength=n)
+    kept = sorted(first, key=lambda lab: (-sizes[lab], first[lab]))[:kmax]
+    label = np.full(H * W, -1)
+    queue = collections.deque()
+    for c in np.nonzero(frontier)[0]:
+        if comp[c] in kept:
+            label[c] = kept.index(comp[c])
+            queue.append(c)
+    walk = walkable.reshape(-1)
+    while queue:
+        c = queue.popleft()
+        for n_ in (c - 1, c + 1, c - W, c + W):  # the wavefront's neighbour order (kernels/state.py)
+            if label[n_] == -1 and walk[n_]:
+                label[n_] = label[c]
+                queue.append(n_)
+    fields = []
+    for k in range(len(kept)):
+        d = np.full(H * W, FAR)
+        wave, level = np.nonzero(frontier & (label == k))[0], 0
+        d[wave] = 0
+        while wave.size:
+            level += 1
+            nb = np.unique((wave[:, None] + np.array([-1, 1, -W, W])).reshape(-1))
+            wave = nb[walk[nb] & (d[nb] == FAR)]
+            d[wave] = level
+        fields.append(d)
+    return fields
+
+
+@pytest.mark.parametrize("clusters", [2, 8])
+def test_alloc_cluster_fields_are_minpos_from_scratch_at_every_update(clusters):
+    # Two kept clusters merge most frontier components into them; eight keep most of them apart.
+    config = COVER.replace(alloc_clusters=clusters)
+    sim = Simulation(Scene(small_building(), "alloc", ROBOTS), config, seed=2, stop_at_target=False)
+    walkable = (sim.layout.cspace == 1)
+    period = config.field_period_ticks
+    checked = merged = 0
+    while sim.tick_of() < 40 * period:
+        sim.step(period)
+        known = sim.known_map()
+        want = minpos_reference(known, walkable & (known == 1), sim.frontier_distance(), clusters)
+        got = sim.method.cluster_distance()
+        assert len(got) == len(want), f"tick {sim.tick_of()}: {len(got)} clusters kept, {len(want)} by definition"
+        for k, d in enumerate(want):
+            np.testing.assert_array_equal(got[k], np.where(d >= FAR, -1, d), err_msg=f"cluster {k}, tick {sim.tick_of()}")
+        checked += len(want)
+        merged += int(cv2.connectedComponents((sim.frontier_distance() == 0).astype(np.uint8), connectivity=8)[0]
+                      - 1 > len(want))
+    sim.close()
+    assert checked > 40 and (merged > 0) == (clusters == 2), (checked, merged)
 
 
 def two_rooms() -> FloorPlan:

@@ -21,7 +21,7 @@ import taichi as ti
 
 from space_ti.config import SimConfig
 from space_ti.kernels.control import distance_gradient, field_guidance, repellent_terms, rim_distance, unit
-from space_ti.kernels.frontier import nearer, traversable, wavefront
+from space_ti.kernels.frontier import flood, traversable
 from space_ti.kernels.sensing import cell_of
 from space_ti.kernels.state import D_H, D_ROBOTS, D_W, FAR, NEIGHBOURS4, P
 from space_ti.methods.alloc_params import PARAMETERS
@@ -31,20 +31,14 @@ from space_ti.methods.bases import BASES, FIELDS
 # Distance fields allocated per environment: as many as `alloc_clusters` may ask for, which then picks how
 # many are used, so its value can change between runs (the state pool keys on shape, not configuration).
 MAX_CLUSTERS = int(PARAMETERS["alloc_clusters"].metadata["hi"])
-# Bytes per map cell per environment: K_MAX distance fields, the cluster labels and the queue.
-BYTES_PER_CELL = 4 * (MAX_CLUSTERS + 2)
+# Bytes per map cell per environment: K_MAX distance fields, the cluster labels, the queue and the frontier.
+BYTES_PER_CELL = 4 * (MAX_CLUSTERS + 3)
 
 _NEIGHBOURS8 = NEIGHBOURS4 + ((1, 1), (-1, 1), (1, -1), (-1, -1))
-
-
-@ti.func
-def unlabelled(st: ti.template(), b: ti.i32, grid: ti.template(), row: ti.i32, v: ti.i32, n: ti.i32) -> ti.i32:
-    """A label wave: an unlabelled traversable cell takes label v."""
-    joined = 0
-    if grid[row, n] == -1 and traversable(st, b, n) == 1:
-        grid[row, n] = v
-        joined = 1
-    return joined
+# Labels of cells outside the kept clusters. The waves of an update only enter known traversable cells, and
+# they find them by their marks, without reading the map: UNLABELLED for the label wave, FAR for the
+# distance waves, and OFF_GRAPH and FAR + 1 (which reads as unreachable wherever FAR does) off the graph.
+UNLABELLED, OFF_GRAPH = -1, -2
 
 
 @ti.data_oriented
@@ -80,8 +74,10 @@ class Alloc(Method):
 
         self.kmax = place((B,))  # clusters allowed, from the configuration
         self.count = place((B,))  # clusters kept at the last update
-        self.label = place((B, HW))  # a frontier cell's component (its first cell), then its kept cluster
+        self.label = place((B, HW))  # a frontier cell's component (its first cell), then a cell's kept cluster
         self.queue = place((B, HW))
+        self.front = place((B, HW))  # the frontier cells (D_f = 0), in row-major order
+        self.front_n = place((B,))
         self.cdist = place((B * MAX_CLUSTERS, HW))  # row b * MAX_CLUSTERS + k: cluster k's distance field
         self.top_size = place((B, MAX_CLUSTERS))
         self.top_seed = place((B, MAX_CLUSTERS))
@@ -127,9 +123,13 @@ class Alloc(Method):
             self.top_size[b, k] = 0
             self.top_seed[b, k] = -1
         for c in range(st.dims[D_W] * st.dims[D_H]):
-            self.label[b, c] = -1
+            self.label[b, c] = UNLABELLED
+        front = 0
         for c in range(st.dims[D_W] * st.dims[D_H]):
-            if st.dist[b, c] == 0 and self.label[b, c] == -1:
+            if st.dist[b, c] == 0:
+                self.front[b, front] = c
+                front += 1
+            if st.dist[b, c] == 0 and self.label[b, c] == UNLABELLED:
                 self.label[b, c] = c
                 self.queue[b, 0] = c
                 head, tail = 0, 1
@@ -138,7 +138,7 @@ class Alloc(Method):
                     head += 1
                     for k in ti.static(range(8)):
                         n = x + ti.static(_NEIGHBOURS8[k][0]) + ti.static(_NEIGHBOURS8[k][1]) * W
-                        if st.dist[b, n] == 0 and self.label[b, n] == -1:
+                        if st.dist[b, n] == 0 and self.label[b, n] == UNLABELLED:
                             self.label[b, n] = c
                             self.queue[b, tail] = n
                             tail += 1
@@ -153,6 +153,7 @@ class Alloc(Method):
                         j -= 1
                     self.top_size[b, j] = tail
                     self.top_seed[b, j] = c
+        self.front_n[b] = front
         m = 0
         for k in range(kmax):
             if self.top_size[b, k] > 0:
@@ -164,32 +165,37 @@ class Alloc(Method):
     def merge_small(self, st: ti.template(), b: ti.i32, m: ti.i32):
         """Relabel every traversable cell by its nearest kept cluster (one multi-source wavefront), so the
         frontier cells of dropped components join the kept cluster that reaches them first."""
-        tail = 0
         for c in range(st.dims[D_W] * st.dims[D_H]):
-            own = -1
-            if st.dist[b, c] == 0:
-                for k in range(m):
-                    if self.top_seed[b, k] == self.label[b, c]:
-                        own = k
+            if st.dist[b, c] != 0:  # a frontier cell keeps its component until its cluster is known
+                self.label[b, c] = UNLABELLED if traversable(st, b, c) == 1 else OFF_GRAPH
+        tail = 0
+        for j in range(self.front_n[b]):
+            c = self.front[b, j]
+            own = UNLABELLED
+            for k in range(m):
+                if self.top_seed[b, k] == self.label[b, c]:
+                    own = k
             self.label[b, c] = own
             if own >= 0:
                 self.queue[b, tail] = c
                 tail += 1
-        wavefront(st, b, self.queue, tail, self.label, b, unlabelled)
+        flood(st, b, self.queue, tail, self.label, b, UNLABELLED, 0)
 
     @ti.func
     def cluster_bfs(self, st: ti.template(), b: ti.i32, k: ti.i32):
-        """Wavefront distance from the frontier cells of cluster k, over known traversable cells."""
+        """Wavefront distance from the frontier cells of cluster k, over known traversable cells (FAR where it
+        cannot reach)."""
         row = b * MAX_CLUSTERS + k
-        tail = 0
         for c in range(st.dims[D_W] * st.dims[D_H]):
-            d = FAR
-            if st.dist[b, c] == 0 and self.label[b, c] == k:
-                d = 0
+            self.cdist[row, c] = FAR + ti.cast(self.label[b, c] == OFF_GRAPH, ti.i32)
+        tail = 0
+        for j in range(self.front_n[b]):
+            c = self.front[b, j]
+            if self.label[b, c] == k:
+                self.cdist[row, c] = 0
                 self.queue[b, tail] = c
                 tail += 1
-            self.cdist[row, c] = d
-        wavefront(st, b, self.queue, tail, self.cdist, row, nearer)
+        flood(st, b, self.queue, tail, self.cdist, row, FAR, 1)
 
     @ti.func
     def allocate(self, st: ti.template(), b: ti.i32, m: ti.i32):
