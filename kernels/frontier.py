@@ -1,10 +1,13 @@
 """Wavefronts over the known map: the frontier-distance field D_f, the multi-source BFS distance from all
 frontier cells over known traversable cells, kept up to date from the cells revealed since its last update;
-and the wavefront it is made of, which methods reuse for their own fields."""
+and the wavefront it is made of, which methods reuse for their own fields.
+
+D_f is FAR at a traversable cell no frontier reaches and OFF_GRAPH_FAR at every other cell, so a wave
+tells the cells it may enter by their distance."""
 
 import taichi as ti
 
-from space_ti.kernels.state import D_H, D_W, FAR, FREE, NEIGHBOURS4, RADIX_BITS, UNKNOWN
+from space_ti.kernels.state import D_H, D_W, FAR, FREE, NEIGHBOURS4, OFF_GRAPH_FAR, RADIX_BITS, UNKNOWN
 
 
 @ti.func
@@ -25,35 +28,16 @@ def is_frontier(st: ti.template(), b: ti.i32, c: ti.i32) -> ti.i32:
 
 
 @ti.func
-def wavefront(st: ti.template(), b: ti.i32, queue: ti.template(), tail: ti.i32, grid: ti.template(), row: ti.i32,
-              expand: ti.template()):
-    """Breadth first from the `tail` cells queued in queue[b, :]: each cell c taken from the queue offers
-    its four neighbours n to expand(st, b, grid, row, grid[row, c], n), which writes grid[row, n] and
-    returns 1 if n joins the wave.
-
-    A serial FIFO queue: on the CPU one pass over the queue beats a launch per wavefront level, and the
-    environments of a batch run in parallel. Free cells are never on the map border, so c±1, c±W exist.
-    """
-    W = st.dims[D_W]
-    head = 0
-    while head < tail:
-        c = queue[b, head]
-        head += 1
-        v = grid[row, c]
-        for k in ti.static(range(4)):
-            n = c + ti.static(NEIGHBOURS4[k][0]) + ti.static(NEIGHBOURS4[k][1]) * W
-            if expand(st, b, grid, row, v, n) == 1:
-                queue[b, tail] = n
-                tail += 1
-
-
-@ti.func
 def flood(st: ti.template(), b: ti.i32, queue: ti.template(), tail: ti.i32, grid: ti.template(), row: ti.i32,
           open_value: ti.i32, step: ti.template()):
     """A wavefront whose cells join at their first offer: breadth first from the `tail` cells queued in
     queue[b, :], each cell c taken from the queue gives every neighbour still holding `open_value` the value
     grid[row, c] + step. The caller marks with `open_value` the cells the wave may reach, and no others, so a
-    neighbour is judged by one read where `wavefront` also reads the map."""
+    neighbour is judged by one read.
+
+    A serial FIFO queue: on the CPU one pass over the queue beats a launch per wavefront level, and the
+    environments of a batch run in parallel. Traversable cells are never on the map border, so c±1, c±W
+    exist."""
     W = st.dims[D_W]
     head = 0
     while head < tail:
@@ -69,11 +53,12 @@ def flood(st: ti.template(), b: ti.i32, queue: ti.template(), tail: ti.i32, grid
 
 
 @ti.func
-def nearer(st: ti.template(), b: ti.i32, grid: ti.template(), row: ti.i32, v: ti.i32, n: ti.i32) -> ti.i32:
-    """A distance wave: a traversable cell farther than v + 1 takes that distance."""
+def nearer(st: ti.template(), b: ti.i32, n: ti.i32, v: ti.i32) -> ti.i32:
+    """A distance wave through D_f: a traversable cell farther than v + 1 takes that distance."""
     joined = 0
-    if grid[row, n] > v + 1 and traversable(st, b, n) == 1:
-        grid[row, n] = v + 1
+    d = st.dist[b, n]
+    if d > v + 1 and d <= FAR:
+        st.dist[b, n] = v + 1
         joined = 1
     return joined
 
@@ -84,13 +69,13 @@ def frontier_bfs(st: ti.template(), b: ti.i32, grid: ti.template(), queue: ti.te
     `update_frontier_distance` keeps, and the check of it."""
     tail = 0
     for c in range(st.dims[D_W] * st.dims[D_H]):
-        d = FAR
+        d = FAR if traversable(st, b, c) == 1 else OFF_GRAPH_FAR
         if is_frontier(st, b, c) == 1:
             d = 0
             queue[b, tail] = c
             tail += 1
         grid[b, c] = d
-    wavefront(st, b, queue, tail, grid, b, nearer)
+    flood(st, b, queue, tail, grid, b, FAR, 1)
 
 
 # The incremental update: the map only gains known cells, so the graph of traversable cells only gains cells
@@ -245,15 +230,15 @@ def lower_wave(st: ti.template(), b: ti.i32, seeds: ti.i32):
         if stale == 0:
             for k in ti.static(range(4)):
                 n = c + ti.static(NEIGHBOURS4[k][0]) + ti.static(NEIGHBOURS4[k][1]) * W
-                if nearer(st, b, st.dist, b, v, n) == 1:
+                if nearer(st, b, n, v) == 1:
                     st.revealed[b, tail] = n
                     tail += 1
 
 
 @ti.func
 def update_frontier_distance(st: ti.template(), b: ti.i32):
-    """D_f of the known map from D_f of the map as it was `revealed_n` revealed cells ago (all FAR after
-    `clear`, when every known cell is revealed), equal to `frontier_bfs`."""
+    """D_f of the known map from D_f of the map as it was `revealed_n` revealed cells ago (all
+    OFF_GRAPH_FAR after `clear`, when every known cell is revealed), equal to `frontier_bfs`."""
     W = st.dims[D_W]
     pending = raise_wave(st, b)
     for j in range(st.revealed_n[b]):

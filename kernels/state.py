@@ -22,6 +22,9 @@ from space_ti.config import hot_names, kernel_constant_names
 # Unknown / free / obstacle, as stored in `known`.
 UNKNOWN, FREE, OBSTACLE = 0, 1, 2
 FAR = 1 << 30  # frontier distance of a cell no frontier can be reached from
+# A wavefront distance off the graph of known traversable cells, which reads as FAR (unreachable) to every
+# reader: waves then find the graph by its values alone, without reading the map.
+OFF_GRAPH_FAR = FAR + 1
 RADIX_BITS = 8  # the digit of the D_f update's radix sort
 # The four neighbours (dx, dy) of a grid cell, in the order every wavefront offers them: west, east, south,
 # north. Gradients are (east - west, north - south) / 2.

@@ -20,7 +20,7 @@ from space_ti.kernels.frontier import frontier_bfs, update_frontier_distance
 from space_ti.kernels.neighbours import build_hash
 from space_ti.kernels.pheromone import rebase
 from space_ti.kernels.rng import STREAM_HEADING, STREAM_PLACEMENT, uniform
-from space_ti.kernels.state import C, D_DH, D_DW, D_H, D_ROBOTS, D_W, FAR, P, UNKNOWN
+from space_ti.kernels.state import C, D_DH, D_DW, D_H, D_ROBOTS, D_W, OFF_GRAPH_FAR, P, UNKNOWN
 
 
 @ti.func
@@ -127,7 +127,7 @@ def clear(st: ti.template()):
     for b, c in ti.ndrange(st.envs, st.dims[D_W] * st.dims[D_H]):
         st.known[b, c] = ti.cast(UNKNOWN, ti.i8)
         st.sensed_from[b, c] = ti.u8(0)
-        st.dist[b, c] = FAR  # D_f of a map with nothing known, which the first update starts from
+        st.dist[b, c] = OFF_GRAPH_FAR  # D_f of a map with nothing known, which the first update starts from
         st.phi_v[b, c] = 0.0
         st.heat[b, c] = 0
     for b, c in ti.ndrange(st.envs, st.dims[D_DW] * st.dims[D_DH]):

@@ -19,7 +19,7 @@ import numpy as np
 
 from space_ti.anatomy import ALIGNED_COS, CROSSING, ENCOUNTERS, FOLLOWING, HEAD_ON, JAM, JAM_SPEED_FRACTION
 from space_ti.kernels.physics import SETTLED
-from space_ti.kernels.state import COLLISION_SWEEPS, FAR, FREE, OBSTACLE, PROX_RAYS, UNKNOWN
+from space_ti.kernels.state import COLLISION_SWEEPS, FAR, FREE, OBSTACLE, OFF_GRAPH_FAR, PROX_RAYS, UNKNOWN
 from space_ti.methods.bases import FIELDS
 
 f32 = np.float32
@@ -183,12 +183,13 @@ def deposit_and_evaporate(s: RefState, visible: list[np.ndarray]) -> None:
 # ---------------------------------------------------------------------------------------------- fields
 def frontier_distance(known: np.ndarray, cspace: np.ndarray, width: int) -> np.ndarray:
     """D_f: BFS distance over known-free c-space cells from every frontier cell (one with an unknown
-    4-neighbour); FAR elsewhere. Level by level: each wave is the unvisited neighbours of the last."""
+    4-neighbour); FAR at those cells it does not reach, OFF_GRAPH_FAR off them. Level by level: each wave is
+    the unvisited neighbours of the last."""
     walkable = (known == FREE) & (cspace == 1)
     steps = np.array([-1, 1, -width, width])
     idx = np.nonzero(walkable)[0]
     frontier = idx[(known[idx[:, None] + steps] == UNKNOWN).any(axis=1)]
-    dist = np.full(known.shape, FAR, np.int32)
+    dist = np.where(walkable, FAR, OFF_GRAPH_FAR).astype(np.int32)
     dist[frontier] = 0
     wave, d = frontier, 0
     while wave.size:

@@ -72,7 +72,7 @@ def run_bfs(st: ti.template()):
 
 def python_bfs(known, cspace):
     walk = (known == S.FREE) & (cspace == 1)
-    dist = np.full(known.shape, S.FAR, np.int64)
+    dist = np.where(walk, S.FAR, S.OFF_GRAPH_FAR).astype(np.int64)
     queue = deque()
     for y, x in zip(*np.nonzero(walk)):
         if any(known[y + dy, x + dx] == S.UNKNOWN for dy, dx in ((0, 1), (0, -1), (1, 0), (-1, 0))):
@@ -122,10 +122,10 @@ def reveal(st, known, cells):
 
 
 def start_unknown(st, shape):
-    """The state after `clear`: nothing known, D_f FAR everywhere."""
+    """The state after `clear`: nothing known, so no cell on the graph D_f is defined on."""
     known = np.zeros(shape, np.int8)
     st.known.from_numpy(np.zeros((1, st.cells), np.int8))
-    st.dist.from_numpy(np.full((1, st.cells), S.FAR, np.int32))
+    st.dist.from_numpy(np.full((1, st.cells), S.OFF_GRAPH_FAR, np.int32))
     return known
 
 

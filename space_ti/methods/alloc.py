@@ -21,7 +21,7 @@ import taichi as ti
 
 from space_ti.config import SimConfig
 from space_ti.kernels.control import distance_gradient, field_guidance, repellent_terms, rim_distance, unit
-from space_ti.kernels.frontier import flood, traversable
+from space_ti.kernels.frontier import flood
 from space_ti.kernels.sensing import cell_of
 from space_ti.kernels.state import D_H, D_ROBOTS, D_W, FAR, NEIGHBOURS4, P
 from space_ti.methods.alloc_params import PARAMETERS
@@ -35,9 +35,9 @@ MAX_CLUSTERS = int(PARAMETERS["alloc_clusters"].metadata["hi"])
 BYTES_PER_CELL = 4 * (MAX_CLUSTERS + 3)
 
 _NEIGHBOURS8 = NEIGHBOURS4 + ((1, 1), (-1, 1), (1, -1), (-1, -1))
-# Labels of cells outside the kept clusters. The waves of an update only enter known traversable cells, and
-# they find them by their marks, without reading the map: UNLABELLED for the label wave, FAR for the
-# distance waves, and OFF_GRAPH and FAR + 1 (which reads as unreachable wherever FAR does) off the graph.
+# Labels of cells outside the kept clusters. Like D_f's waves (kernels/frontier.py), the waves of an update
+# find the known traversable cells by their marks: UNLABELLED for the label wave, FAR for the distance
+# waves, and OFF_GRAPH and D_f's OFF_GRAPH_FAR off the graph.
 UNLABELLED, OFF_GRAPH = -1, -2
 
 
@@ -167,7 +167,7 @@ class Alloc(Method):
         frontier cells of dropped components join the kept cluster that reaches them first."""
         for c in range(st.dims[D_W] * st.dims[D_H]):
             if st.dist[b, c] != 0:  # a frontier cell keeps its component until its cluster is known
-                self.label[b, c] = UNLABELLED if traversable(st, b, c) == 1 else OFF_GRAPH
+                self.label[b, c] = UNLABELLED if st.dist[b, c] <= FAR else OFF_GRAPH
         tail = 0
         for j in range(self.front_n[b]):
             c = self.front[b, j]
@@ -187,7 +187,7 @@ class Alloc(Method):
         cannot reach)."""
         row = b * MAX_CLUSTERS + k
         for c in range(st.dims[D_W] * st.dims[D_H]):
-            self.cdist[row, c] = FAR + ti.cast(self.label[b, c] == OFF_GRAPH, ti.i32)
+            self.cdist[row, c] = ti.max(st.dist[b, c], FAR)  # FAR on the graph, OFF_GRAPH_FAR off it
         tail = 0
         for j in range(self.front_n[b]):
             c = self.front[b, j]
