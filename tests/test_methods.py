@@ -14,7 +14,7 @@ import taichi as ti
 
 from space_ti.config import SimConfig
 from space_ti.errors import SpaceError
-from space_ti.kernels.state import FAR
+from space_ti.kernels.state import FAR, FREE
 from space_ti.maps import FloorPlan, procedural_map
 from space_ti.methods import REGISTRY
 from space_ti.methods.bases import FIELDS
@@ -341,11 +341,12 @@ def test_alloc_cluster_fields_are_minpos_from_scratch_at_every_update(clusters):
     while sim.tick_of() < 40 * period:
         sim.step(period)
         known = sim.known_map()
-        want = minpos_reference(known, walkable & (known == 1), sim.frontier_distance(), clusters)
+        want = minpos_reference(known, walkable & (known == FREE), sim.frontier_distance(), clusters)
         got = sim.method.cluster_distance()
         assert len(got) == len(want), f"tick {sim.tick_of()}: {len(got)} clusters kept, {len(want)} by definition"
         for k, d in enumerate(want):
-            np.testing.assert_array_equal(got[k], np.where(d >= FAR, -1, d), err_msg=f"cluster {k}, tick {sim.tick_of()}")
+            np.testing.assert_array_equal(got[k], np.where(d >= FAR, -1, d),
+                                          err_msg=f"cluster {k}, tick {sim.tick_of()}")
         checked += len(want)
         merged += int(cv2.connectedComponents((sim.frontier_distance() == 0).astype(np.uint8), connectivity=8)[0]
                       - 1 > len(want))
