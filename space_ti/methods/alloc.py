@@ -129,7 +129,10 @@ class Alloc(Method):
             if st.dist[b, c] == 0:
                 self.front[b, front] = c
                 front += 1
-            if st.dist[b, c] == 0 and self.label[b, c] == UNLABELLED:
+        self.front_n[b] = front
+        for f in range(front):
+            c = self.front[b, f]
+            if self.label[b, c] == UNLABELLED:
                 self.label[b, c] = c
                 self.queue[b, 0] = c
                 head, tail = 0, 1
@@ -153,7 +156,6 @@ class Alloc(Method):
                         j -= 1
                     self.top_size[b, j] = tail
                     self.top_seed[b, j] = c
-        self.front_n[b] = front
         m = 0
         for k in range(kmax):
             if self.top_size[b, k] > 0:
