@@ -68,6 +68,15 @@ C = Columns(kernel_constant_names() + ["bucket", "field_period_ticks", "startup_
                                        "stop_at_target", "keep_D_f", "keep_phi_e", "keep_rho"])
 
 POW_TABLE = 1 << 14  # gamma^k is looked up for k below this, computed beyond it
+# The visibility table (kernels/sensing.py): the free runs seen from a cell, listed once a robot has stood
+# there, for a method that deposits on them. A reachable cell of the shared maps sees about 38 runs, and
+# reachable cells are at most two thirds of a grid's capacity class. A cell the budget leaves out, or one
+# seeing more than TABLE_SLOT runs, is walked at every entry instead.
+TABLE_RUNS_PER_CELL = 28
+TABLE_RUN_LIMIT = 1 << 23  # 64 MiB of runs, so a huge map's table stays a fraction of its per-environment fields
+TABLE_CHUNK = 2048  # cells listed per launch, in parallel
+TABLE_SLOT = 128
+NOT_LISTED, UNLISTABLE = -1, -2  # the table's first run of a cell it does not hold: not yet, and never
 PROX_RAYS = 24  # the foot-bot's ring of proximity sensors
 COLLISION_SWEEPS = 64  # an upper bound: a sweep that leaves no overlap above tolerance ends the loop
 
@@ -128,6 +137,11 @@ def disk_rows(disk: np.ndarray) -> tuple[np.ndarray, np.ndarray, int]:
     return rows, order, int(((counts + 1) // 2).sum())
 
 
+def table_runs(cells: int, table: bool) -> int:
+    """Runs the visibility table of a state of `cells` cells holds: none without a table."""
+    return min(cells * TABLE_RUNS_PER_CELL, TABLE_RUN_LIMIT) if table else 0
+
+
 def _power_of_two(n: int, least: int) -> int:
     return max(least, 1 << (int(n) - 1).bit_length())
 
@@ -171,9 +185,9 @@ def wall_clearance(occ: np.ndarray) -> np.ndarray:
 @ti.data_oriented
 class SwarmState:
     def __init__(self, envs: int, robots: int, cells: int, density_cells: int, disk: np.ndarray, max_ticks: int,
-                 record_chunk: int = 0):
+                 record_chunk: int = 0, table: bool = False):
         """Fields for B environments of up to `robots` robots on grids of up to `cells` (and
-        `density_cells`) cells; `load_scene` puts a scene in."""
+        `density_cells`) cells, with room for a visibility table if `table`; `load_scene` puts a scene in."""
         B, N = envs, robots
         K = disk.shape[0]
         rows, _, runs = disk_rows(disk)
@@ -246,10 +260,27 @@ class SwarmState:
         self.cmd = place(ti.f32, (B, N), 2)
         self.prev = place(ti.f32, (B, N), 2)
         self.vis_cell = place(ti.i32, (B, N))
-        # What robot i sees and deposits on: vis_n runs of consecutive free cells (first cell, length), listed
-        # for a method that keeps phi_e.
+        # What robot i sees and deposits on, for a method that keeps phi_e: vis_n runs of consecutive free
+        # cells (first cell, length) from vis_pool[vis_first]. The pool holds the visibility table, then each
+        # robot's own runs (from `own_runs`) for a cell the table leaves out.
+        self.runs_per_robot = runs
+        self.table_capacity = table_runs(cells, table)
+        self.vis_first = place(ti.i32, (B, N))
         self.vis_n = place(ti.i32, (B, N))
-        self.vis_run = place(ti.i32, (B, N, runs), 2)
+        self.vis_pool = place(ti.i32, (self.table_capacity + B * N * runs,), 2)
+        # The table: per cell (first run, runs), or (NOT_LISTED or UNLISTABLE, 0); whether a robot found a
+        # cell not listed, and the list of such cells; and what the table is listed from, a chunk at a time.
+        self.table_span = place(ti.i32, (cells,), 2)
+        self.table_wanted = place(ti.i32, (cells,))
+        self.wanted_cells = place(ti.i32, (cells,))
+        self.wanted_n = place(ti.i32, (1,))
+        self.table_chunk = TABLE_CHUNK if table else 1
+        self.table_cells = place(ti.i32, (self.table_chunk,))
+        self.table_seen = place(ti.u8, (self.table_chunk, K))
+        self.table_listed = place(ti.i32, (self.table_chunk,))
+        self.table_runs = place(ti.i32, (self.table_chunk * TABLE_SLOT,), 2)
+        self.table_of = None  # the digest of the map and disk the table lists (kernels/sensing.py)
+        self.table_fill = 0
         # Spatial hash: robots sorted by bucket, rebuilt whenever positions change.
         self.bucket_of = place(ti.i32, (B, N))
         self.hash_start = place(ti.i32, (B, self.hash_capacity + 1))

@@ -27,13 +27,16 @@ def memory_limit() -> int:
     return int(0.6 * total)
 
 
-def field_bytes(B: int, N: int, cells: int, disk: int, ticks: int, record_chunk: int) -> int:
-    from space_ti.kernels.state import POW_TABLE, RADIX_BITS
+def field_bytes(B: int, N: int, cells: int, disk: int, ticks: int, record_chunk: int, table: bool = False) -> int:
+    from space_ti.kernels.state import POW_TABLE, RADIX_BITS, TABLE_CHUNK, TABLE_SLOT, table_runs
 
-    # vis_run holds at most (disk + rows) / 2 pairs of int32 per robot, with rows <= 2 sqrt(disk) + 1.
+    # A robot's own runs are at most (disk + rows) / 2 pairs of int32, with rows <= 2 sqrt(disk) + 1. The
+    # visibility table, shared by the environments: its runs, per cell its span, mark and place in the
+    # list of wanted cells, and a chunk's walk and runs.
+    table = table_runs(cells, table) * 8 + cells * 16 + (TABLE_CHUNK if table else 1) * (disk + 8 + TABLE_SLOT * 8)
     return (B * cells * BYTES_PER_CELL + B * (ticks + 1) * BYTES_PER_TICK
             + B * N * (disk + 2 * math.isqrt(disk) + 2) * 4 + B * max(1, record_chunk) * N * 12
-            + B * (2 * POW_TABLE + (1 << RADIX_BITS)) * 4)
+            + B * (2 * POW_TABLE + (1 << RADIX_BITS)) * 4 + table)
 
 
 def grid_cells(map_shape: tuple[int, int], cfg: SimConfig) -> tuple[int, int]:
@@ -45,17 +48,19 @@ def grid_cells(map_shape: tuple[int, int], cfg: SimConfig) -> tuple[int, int]:
 def state_key(envs: int, robots: int, map_shape: tuple[int, int], cfg: SimConfig, method: str,
               record: bool = False, min_cells: tuple[int, int] = (0, 0)) -> tuple:
     """What a `SwarmState` and its compiled kernels are made for: (B, robot capacity, grid capacity,
-    density capacity, disk size, max ticks, record chunk, method). Simulations with equal keys can share
-    one state, which saves the seconds a compile of the fused tick costs; a sweep keeps tasks of one key
-    on one worker. `min_cells` (grid, density grid) makes room for a larger map than this one, so that
-    every map of a sweep gets one key."""
+    density capacity, disk size, max ticks, record chunk, method, whether it has a visibility table).
+    Simulations with equal keys can share one state, which saves the seconds a compile of the fused tick
+    costs; a sweep keeps tasks of one key on one worker. `min_cells` (grid, density grid) makes room for a
+    larger map than this one, so that every map of a sweep gets one key. Only a method that may keep phi_e
+    lists what its robots see, so only its state has a table (kernels/sensing.py)."""
     from space_ti.kernels import state as S
+    from space_ti.methods import method_class
 
     cells, density_cells = grid_cells(map_shape, cfg)
     disk = S.sensing_disk(cfg.sensing_radius / cfg.cell_size)
     return (envs, S.robot_capacity(robots), S.cell_capacity(max(cells, min_cells[0])),
             S.cell_capacity(max(density_cells, min_cells[1])), disk.shape[0], cfg.max_ticks,
-            RECORD_CHUNK if record else 0, method)
+            RECORD_CHUNK if record else 0, method, method_class(method).may_list())
 
 
 class StatePool:

@@ -53,7 +53,8 @@ class Simulation:
         key = capacity.state_key(B, N, (H, W), cfg, self.method_cls.name, record, min_cells)
         robot_cap, cells, density_cells = key[1:4]
         own = self.method_cls.field_bytes(B, robot_cap, cells)
-        need = capacity.field_bytes(B, robot_cap, cells, disk.shape[0], self.max_ticks, self.record_chunk) + own
+        need = capacity.field_bytes(B, robot_cap, cells, disk.shape[0], self.max_ticks, self.record_chunk,
+                                    key[-1]) + own
         limit = capacity.memory_limit()
         if need > limit:
             mine = f" ({own / 2**30:.1f} GiB of them {scene.method}'s own)" if own else ""
@@ -75,7 +76,8 @@ class Simulation:
         if reused is not None:
             self.state, self.method = reused
         else:
-            self.state = S.SwarmState(B, robot_cap, cells, density_cells, disk, self.max_ticks, self.record_chunk)
+            self.state = S.SwarmState(B, robot_cap, cells, density_cells, disk, self.max_ticks, self.record_chunk,
+                                      key[-1])
             self.method = self.method_cls(self.state)
         self.state.load_scene(plan.occ, self.layout.cspace, self.layout.reach, self.density_free, disk, bucket_cols, N)
         self._places: np.ndarray | None = None
@@ -89,6 +91,11 @@ class Simulation:
                            "stop_at_target": 1.0 if stop_at_target else 0.0,
                            **{f"keep_{f}": 1.0 if f in self.keeps else 0.0 for f in FIELDS}})
         self.state.consts.from_numpy(consts)
+        self.listing = "phi_e" in self.keeps
+        if self.listing:
+            from space_ti.kernels.sensing import start_table
+
+            start_table(self.state, plan.occ)
         self._reset()
 
     # ----------------------------------------------------------------------------------------------
@@ -149,6 +156,10 @@ class Simulation:
         from space_ti.kernels import step
 
         left = min(int(ticks), self.max_ticks - self.ticks_done)
+        if left > 0 and self.listing:
+            from space_ti.kernels.sensing import list_wanted
+
+            list_wanted(self.state)
         while left > 0:
             chunk = min(left, self.record_chunk) if self.record_chunk else left
             step.advance(self.state, self.method, chunk, self.ticks_done + 1, bool(self.record_chunk))
@@ -239,9 +250,10 @@ class Simulation:
             free = seen & (occ[cells] == 0)
             return [np.sort(cells[i][free[i]]) for i in range(len(centres))]
         counts = self.state.vis_n.to_numpy()[env, : self.state.robot_count]
-        runs = self.state.vis_run.to_numpy()[env]
-        return [np.concatenate([np.arange(s, s + length) for s, length in runs[i, :n]] or [np.zeros(0, int)])
-                for i, n in enumerate(counts)]
+        firsts = self.state.vis_first.to_numpy()[env, : self.state.robot_count]
+        pool = self.state.vis_pool.to_numpy()
+        return [np.concatenate([np.arange(s, s + length) for s, length in pool[f: f + n]] or [np.zeros(0, int)])
+                for f, n in zip(firsts, counts)]
 
     def density_on_map(self, env: int = 0) -> np.ndarray:
         """rho sampled at every occupancy cell's centre, (H, W)."""

@@ -24,7 +24,7 @@ from space_ti.kernels.frontier import frontier_bfs, update_frontier_distance  # 
 from space_ti.kernels.neighbours import build_hash, query_span, row_run  # noqa: E402
 from space_ti.kernels.pheromone import deposit_weight, field_value, rebase_if_due  # noqa: E402
 from space_ti.kernels.physics import resolve_collisions  # noqa: E402
-from space_ti.kernels.sensing import refresh_visibility  # noqa: E402
+from space_ti.kernels.sensing import reveal_visible  # noqa: E402
 
 H, W, N = 40, 48, 48
 CONFIG = SimConfig()
@@ -175,7 +175,7 @@ def test_a_frontier_cell_that_stops_being_frontier_raises_the_distances_it_suppo
 @ti.kernel
 def reveal_from(st: ti.template(), c0: ti.i32):
     for _ in range(1):
-        refresh_visibility(st, 0, 0, c0, 1)
+        reveal_visible(st, 0, c0)
 
 
 def supercover_clear(occ, y0, x0, y1, x1, width=0.0, samples=200):

@@ -253,3 +253,68 @@ def test_a_released_state_is_freed_only_when_the_pool_settles():
     assert not any(pool.free.values()) and freed == ["method0", "state0", "method1", "state1"]
     pool.settle()
     assert pool.free == {("key", 2): [items[2]]}
+
+
+# ---------------------------------------------------------------------------------------------- visibility table
+def table_cells(sim) -> dict[int, np.ndarray]:
+    """The free cells the visibility table lists for each cell it holds."""
+    st = sim.state
+    span, pool = st.table_span.to_numpy()[: sim.scene.plan.occ.size], st.vis_pool.to_numpy()
+    return {int(c): np.concatenate([np.arange(s, s + n) for s, n in pool[first: first + m]])
+            for c, (first, m) in enumerate(span) if first >= 0}
+
+
+def test_the_visibility_table_lists_what_the_walk_sees(plan):
+    """Every cell the table holds, once robots have stood there, lists the free cells the NumPy reference's
+    line of sight sees from it."""
+    from space_ti.reference import visibility
+
+    sim = Simulation(Scene(plan, "space", ROBOTS), SimConfig(), seed=4)
+    for _ in range(4):
+        sim.step(25)
+    listed = table_cells(sim)
+    assert len(listed) > 300, "robots found too few cells for the table to list"
+    assert set(listed) <= set(np.flatnonzero(sim.layout.reach)) | set(sim.state.vis_cell.to_numpy()[0, :ROBOTS])
+    occ = plan.occ.reshape(-1)
+    centres = np.array(sorted(listed), np.int64)
+    cells, seen = visibility(occ, plan.occ.shape[1], sim.state.disk.to_numpy(), centres)
+    free = seen & (occ[cells] == 0)
+    for k, c in enumerate(centres):
+        np.testing.assert_array_equal(listed[int(c)], np.sort(cells[k][free[k]]), err_msg=f"cell {c}")
+    sim.close()
+
+
+def test_a_run_does_not_depend_on_what_the_visibility_table_holds(plan):
+    """The same seed with an empty table, with the table the first run left, and with every cell barred from
+    it (each walked at every entry): the same metrics and trajectory."""
+    from space_ti.kernels import state as S
+    from space_ti.kernels.sensing import clear_table
+
+    def run(prepare):
+        sim = Simulation(Scene(plan, "space", ROBOTS), SimConfig(max_time=40.0), seed=5, record=True)
+        held = prepare(sim.state)
+        sim.run()
+        out = json.dumps(sim.metrics(), sort_keys=True), sim.trajectory(), held, sim.state.table_fill
+        sim.close()
+        return out
+
+    def empty(st):
+        clear_table(st)
+        st.table_fill = 0
+        return 0
+
+    def barred(st):
+        span = np.zeros((st.cells, 2), np.int32)
+        span[:, 0] = S.UNLISTABLE
+        st.table_span.from_numpy(span)
+        st.table_fill = 0
+        return 0
+
+    cold = run(empty)
+    warm = run(lambda st: int((st.table_span.to_numpy()[:, 0] >= 0).sum()))
+    walked = run(barred)
+    assert cold[3] > 0 and warm[2] > 300, "the table was not used"
+    assert walked[3] == 0, "a barred cell was listed"
+    for other in (warm, walked):
+        assert other[0] == cold[0]
+        assert other[1].tobytes() == cold[1].tobytes()

@@ -42,6 +42,12 @@ class Method:
         kept = cls.terms(config)
         return tuple(FIELD_OF_TERM[term] for term in FIELD_OF_TERM if term in kept)
 
+    @classmethod
+    def may_list(cls) -> bool:
+        """Whether a run of this method, in some reading, keeps phi_e and so lists what its robots see: its
+        state then has room for a visibility table, which its readings share with the state."""
+        return "w_e" in cls.uses
+
     def weights(self, config: SimConfig) -> dict:
         """Effective values of the hot parameters that depend on the method, by name."""
         w = {"w_f": config.w_f, "w_e": config.w_e, "w_rho": config.w_rho, "w_t": 0.0}
