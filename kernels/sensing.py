@@ -6,8 +6,7 @@ import numpy as np
 import taichi as ti
 
 from space_ti.kernels.pheromone import deposit_weight, rebase_if_due
-from space_ti.kernels.state import (C, D_DH, D_DW, D_H, D_ROBOTS, D_W, FREE, NOT_LISTED, OBSTACLE, P, TABLE_SLOT,
-                                   UNKNOWN, UNLISTABLE)
+from space_ti.kernels.state import C, D_DH, D_DW, D_H, D_ROBOTS, D_W, FREE, OBSTACLE, P, UNKNOWN
 
 
 @ti.func
@@ -60,37 +59,23 @@ def density_cell_of(st: ti.template(), p) -> ti.i32:
 
 
 @ti.func
-def through(st: ti.template(), seen: ti.template(), row: ti.i32, p: ti.i32, dy: ti.i32, dx: ti.i32,
-            pdy: ti.i32, pdx: ti.i32, cy: ti.i32, cx: ti.i32) -> ti.i32:
-    """Whether offset (dy, dx) is seen through parent p at (pdy, pdx), a walk's marks in seen[row, :]: the
-    parent is visible and free, and a diagonal step does not slip between two walls touching at a corner."""
-    visible = ti.cast(seen[row, p], ti.i32)
-    if visible == 1 and dy != pdy and dx != pdx:
+def through(st: ti.template(), b: ti.i32, p: ti.i32, dy: ti.i32, dx: ti.i32, pdy: ti.i32, pdx: ti.i32,
+            cy: ti.i32, cx: ti.i32) -> ti.i32:
+    """Whether offset (dy, dx) is seen through parent p at (pdy, pdx): the parent is visible and free, and
+    a diagonal step does not slip between two walls touching at a corner."""
+    seen = ti.cast(st.scratch[b, p], ti.i32)
+    if seen == 1 and dy != pdy and dx != pdx:
         W = st.dims[D_W]
         if st.occ[(cy + pdy) * W + cx + dx] == 1 and st.occ[(cy + dy) * W + cx + pdx] == 1:
-            visible = 0
-    return visible
-
-
-@ti.func
-def sees(st: ti.template(), seen: ti.template(), row: ti.i32, k: ti.i32, cy: ti.i32, cx: ti.i32):
-    """Whether disk entry k is visible from cell (cy, cx), given the marks of the entries before it, and
-    its cell. A cell is visible when one of its (at most two) parents on the line to the centre is visible
-    and free."""
-    dy = st.disk[k, 0]
-    dx = st.disk[k, 1]
-    visible = 1
-    if st.disk[k, 4] >= 0:
-        visible = through(st, seen, row, st.disk[k, 4], dy, dx, st.disk[k, 2], st.disk[k, 3], cy, cx)
-        if visible == 0 and st.disk[k, 7] >= 0:
-            visible = through(st, seen, row, st.disk[k, 7], dy, dx, st.disk[k, 5], st.disk[k, 6], cy, cx)
-    return visible, (cy + dy) * st.dims[D_W] + cx + dx
+            seen = 0
+    return seen
 
 
 @ti.func
 def reveal_visible(st: ti.template(), b: ti.i32, c0: ti.i32):
     """Walk the visibility tree of the sensing disk from cell c0, revealing what is visible, and mark the
-    visible free cells in scratch[b, :]."""
+    visible free cells in scratch[b, :]. A cell is visible when one of its (at most two) parents on the line
+    to the centre is visible and free."""
     # Each disk entry and grid cell is loaded once and `covered` is summed locally: in the fused tick the
     # optimiser does not merge repeated accesses by itself.
     W = st.dims[D_W]
@@ -99,9 +84,16 @@ def reveal_visible(st: ti.template(), b: ti.i32, c0: ti.i32):
     added = 0
     revealed = st.revealed_n[b]
     for k in range(st.disk_size):
-        visible, c = sees(st, st.scratch, b, k, cy, cx)
+        dy = st.disk[k, 0]
+        dx = st.disk[k, 1]
+        seen = 1
+        if st.disk[k, 4] >= 0:
+            seen = through(st, b, st.disk[k, 4], dy, dx, st.disk[k, 2], st.disk[k, 3], cy, cx)
+            if seen == 0 and st.disk[k, 7] >= 0:
+                seen = through(st, b, st.disk[k, 7], dy, dx, st.disk[k, 5], st.disk[k, 6], cy, cx)
         transparent = 0
-        if visible == 1:
+        if seen == 1:
+            c = (cy + dy) * W + cx + dx
             wall = st.occ[c]
             if st.known[b, c] == UNKNOWN:
                 st.known[b, c] = ti.cast(OBSTACLE if wall == 1 else FREE, ti.i8)
@@ -118,24 +110,9 @@ def reveal_visible(st: ti.template(), b: ti.i32, c0: ti.i32):
 
 
 @ti.func
-def mark_visible(st: ti.template(), seen: ti.template(), row: ti.i32, c0: ti.i32):
-    """The walk of `reveal_visible` without revealing: the visible free cells from c0 marked in seen[row, :]."""
-    W = st.dims[D_W]
-    cy = c0 // W
-    cx = c0 - cy * W
-    for k in range(st.disk_size):
-        visible, c = sees(st, seen, row, k, cy, cx)
-        transparent = 0
-        if visible == 1:  # only then is c on the map
-            transparent = 1 - ti.cast(st.occ[c], ti.i32)
-        seen[row, k] = ti.cast(transparent, ti.u8)
-
-
-@ti.func
-def list_runs(st: ti.template(), seen: ti.template(), row: ti.i32, c0: ti.i32, out: ti.template(), base: ti.i32,
-              limit: ti.i32) -> ti.i32:
-    """The free cells marked in seen[row, :] by a walk from c0, as runs along the grid rows (first cell,
-    length), into out[base], out[base + 1], ...: how many, or -1 (and some written) if more than `limit`."""
+def list_runs(st: ti.template(), b: ti.i32, c0: ti.i32, base: ti.i32) -> ti.i32:
+    """The free cells marked in scratch[b, :] by a walk from c0, as runs along the grid rows (first cell,
+    length), into vis_pool[base], vis_pool[base + 1], ...: how many."""
     W = st.dims[D_W]
     cy = c0 // W
     cx = c0 - cy * W
@@ -146,19 +123,29 @@ def list_runs(st: ti.template(), seen: ti.template(), row: ti.i32, c0: ti.i32, o
         row_start = (cy + st.disk_rows[r, 0]) * W + cx + st.disk_rows[r, 1]
         run = -1
         for j in range(length):
-            if seen[row, st.disk_order[first + j]] == 1:
+            if st.scratch[b, st.disk_order[first + j]] == 1:
                 if run < 0:
                     run = j
             elif run >= 0:
-                if n < limit:
-                    out[base + n] = ti.math.ivec2(row_start + run, j - run)
+                st.vis_pool[base + n] = ti.math.ivec2(row_start + run, j - run)
                 n += 1
                 run = -1
         if run >= 0:
-            if n < limit:
-                out[base + n] = ti.math.ivec2(row_start + run, length - run)
+            st.vis_pool[base + n] = ti.math.ivec2(row_start + run, length - run)
             n += 1
-    return n if n <= limit else -1
+    return n
+
+
+@ti.func
+def copy_to_table(st: ti.template(), c0: ti.i32, own: ti.i32, n: ti.i32):
+    """Copy the n runs a walk from c0 listed at vis_pool[own] into the table, where `publish_noted` makes them
+    readable between launches: a robot of an environment running at once must not read them half copied."""
+    if n > 0 and st.table_fill[0] <= st.table_capacity:  # the bound keeps the counter from overflowing
+        first = ti.atomic_add(st.table_fill[0], n)
+        if first + n <= st.table_capacity:
+            for r in range(n):
+                st.vis_pool[first + r] = st.vis_pool[own + r]
+            st.noted[ti.atomic_add(st.noted_n[0], 1)] = ti.math.ivec3(c0, first, n)
 
 
 @ti.func
@@ -200,23 +187,24 @@ def sense_all(st: ti.template(), b: ti.i32):
     """Layer 1a for every robot of environment b, in robot order. What a robot sees depends only on its
     cell (and the static walls), so the visible set changes only when it changes cell, and a second look
     from a cell the environment has sensed from reveals nothing. The explore deposit needs the set listed:
-    from the visibility table, or by a walk for a cell it does not hold (yet: `list_wanted` lists the cells
-    so found between launches). A robot's runs are the same from either, so results do not depend on what
-    the table holds."""
+    from the visibility table, or by a walk for a cell it does not hold, whose runs the first robot to walk
+    the cell copies into it. A robot's runs are the same from either, so results do not depend on what the
+    table holds."""
     listing = ti.cast(st.consts[C.keep_phi_e] > 0.0, ti.i32)
     for i in range(st.dims[D_ROBOTS]):
         c0 = cell_of(st, st.pos[b, i])
         if c0 != st.vis_cell[b, i]:
             st.vis_cell[b, i] = c0
             tabulated = st.table_span[c0]
-            if listing == 1 and tabulated[0] < 0:
-                # Environments running at once may find the same cell: the atomic lets one list it.
-                if tabulated[0] == NOT_LISTED and ti.atomic_max(st.table_wanted[c0], 1) == 0:
-                    st.wanted_cells[ti.atomic_add(st.wanted_n[0], 1)] = c0
+            if listing == 1 and tabulated[1] == 0:
                 reveal_visible(st, b, c0)
                 own = own_runs(st, b, i)
+                n = list_runs(st, b, c0, own)
                 st.vis_first[b, i] = own
-                st.vis_n[b, i] = list_runs(st, st.scratch, b, c0, st.vis_pool, own, st.runs_per_robot)
+                st.vis_n[b, i] = n
+                # Environments running at once may walk the same cell: the atomic lets one copy it.
+                if ti.atomic_max(st.table_noted[c0], 1) == 0:
+                    copy_to_table(st, c0, own, n)
             else:
                 if st.sensed_from[b, c0] == 0:
                     reveal_visible(st, b, c0)
@@ -242,65 +230,38 @@ def deposit_all(st: ti.template(), b: ti.i32, t: ti.i32):
 @ti.kernel
 def clear_table(st: ti.template()):
     for c in range(st.cells):
-        st.table_span[c] = ti.math.ivec2(NOT_LISTED, 0)
-        st.table_wanted[c] = 0
-    st.wanted_n[0] = 0
+        st.table_span[c] = ti.math.ivec2(0, 0)
+        st.table_noted[c] = 0
+    st.noted_n[0] = 0
+    st.table_fill[0] = 0
+
+
+# Ticks between two publications of the runs robots copied into the table: a launch and a read of the count
+# every 100 ticks cost under 1 % of a 16-robot tick's time.
+TABLE_PERIOD = 100
 
 
 @ti.kernel
-def list_chunk(st: ti.template(), n: ti.i32):
-    """The runs seen from each of table_cells[:n], in parallel: table_listed[j] of them at
-    table_runs[j * TABLE_SLOT], or -1 for more than TABLE_SLOT. Fewer than a thousand iterations would
-    run on one thread by default."""
-    ti.loop_config(block_dim=64)
-    for j in range(n):
-        c0 = st.table_cells[j]
-        mark_visible(st, st.table_seen, j, c0)
-        st.table_listed[j] = list_runs(st, st.table_seen, j, c0, st.table_runs, j * TABLE_SLOT, TABLE_SLOT)
-
-
-@ti.kernel
-def place_chunk(st: ti.template(), n: ti.i32, fill: ti.i32) -> ti.i32:
-    """Append the listed chunk to the table in cell order where it fits, marking the rest unlistable; the
-    table's new length."""
-    end = fill
-    for _ in range(1):
-        for j in range(n):
-            c0 = st.table_cells[j]
-            m = st.table_listed[j]
-            if m >= 0 and end + m <= st.table_capacity:
-                st.table_span[c0] = ti.math.ivec2(end, m)
-                for r in range(m):
-                    st.vis_pool[end + r] = st.table_runs[j * TABLE_SLOT + r]
-                end += m
-            else:
-                st.table_span[c0] = ti.math.ivec2(UNLISTABLE, 0)
-    return end
+def publish(st: ti.template(), n: ti.i32):
+    for k in range(n):
+        e = st.noted[k]
+        st.table_span[e[0]] = ti.math.ivec2(e[1], e[2])
 
 
 def start_table(st, occ: np.ndarray) -> None:
-    """Keep the visibility table if it lists the loaded map (its walls and sensing disk), else empty it."""
+    """Keep the visibility table if it lists the loaded map (its walls and sensing disk), else empty it. A new
+    state's table is empty: its fields start at zero."""
     digest = hashlib.sha1(repr(occ.shape).encode() + occ.tobytes() + st.disk.to_numpy().tobytes()).hexdigest()
     if st.table_of != digest:
-        clear_table(st)
-        st.table_of, st.table_fill = digest, 0
+        if st.table_of is not None:
+            clear_table(st)
+        st.table_of = digest
 
 
-@ti.kernel
-def take_wanted(st: ti.template(), start: ti.i32, n: ti.i32):
-    for j in range(n):
-        st.table_cells[j] = st.wanted_cells[start + j]
-
-
-def list_wanted(st) -> None:
-    """List in the visibility table the cells robots found it does not hold. Listing them is a pure function
-    of the map, so when it happens changes no result; where in the table they go follows the order robots
-    found them, which environments running at once may change."""
-    n = int(st.wanted_n[0])
-    for start in range(0, n, st.table_chunk):
-        part = min(st.table_chunk, n - start)
-        take_wanted(st, start, part)
-        list_chunk(st, part)
-        st.table_fill = place_chunk(st, part, st.table_fill)
+def publish_noted(st) -> None:
+    """Make the runs robots copied into the visibility table since the last call readable. Where in the table
+    they are follows the order environments running at once copied them; what a cell's runs are does not."""
+    n = int(st.noted_n[0])
     if n:
-        st.wanted_n[0] = 0
+        publish(st, n)
+        st.noted_n[0] = 0

@@ -68,15 +68,12 @@ C = Columns(kernel_constant_names() + ["bucket", "field_period_ticks", "startup_
                                        "stop_at_target", "keep_D_f", "keep_phi_e", "keep_rho"])
 
 POW_TABLE = 1 << 14  # gamma^k is looked up for k below this, computed beyond it
-# The visibility table (kernels/sensing.py): the free runs seen from a cell, listed once a robot has stood
-# there, for a method that deposits on them. A reachable cell of the shared maps sees about 38 runs, and
-# reachable cells are at most two thirds of a grid's capacity class. A cell the budget leaves out, or one
-# seeing more than TABLE_SLOT runs, is walked at every entry instead.
+# The visibility table (kernels/sensing.py): the free runs seen from a cell, copied there by the first robot
+# to walk it, for a method that deposits on them. A reachable cell of the shared maps sees about 38 runs, and
+# reachable cells are at most two thirds of a grid's capacity class; a cell the budget leaves out is walked at
+# every entry.
 TABLE_RUNS_PER_CELL = 28
 TABLE_RUN_LIMIT = 1 << 23  # 64 MiB of runs, so a huge map's table stays a fraction of its per-environment fields
-TABLE_CHUNK = 2048  # cells listed per launch, in parallel
-TABLE_SLOT = 128
-NOT_LISTED, UNLISTABLE = -1, -2  # the table's first run of a cell it does not hold: not yet, and never
 PROX_RAYS = 24  # the foot-bot's ring of proximity sensors
 COLLISION_SWEEPS = 64  # an upper bound: a sweep that leaves no overlap above tolerance ends the loop
 
@@ -268,19 +265,15 @@ class SwarmState:
         self.vis_first = place(ti.i32, (B, N))
         self.vis_n = place(ti.i32, (B, N))
         self.vis_pool = place(ti.i32, (self.table_capacity + B * N * runs,), 2)
-        # The table: per cell (first run, runs), or (NOT_LISTED or UNLISTABLE, 0); whether a robot found a
-        # cell not listed, and the list of such cells; and what the table is listed from, a chunk at a time.
+        # The table: per cell (first run, runs), no runs where it holds none (a new state's fields are zero);
+        # whether a robot has copied a cell's runs into it (or found no room); the copies since the table
+        # last published them, as (cell, first run, runs); and its runs in use.
         self.table_span = place(ti.i32, (cells,), 2)
-        self.table_wanted = place(ti.i32, (cells,))
-        self.wanted_cells = place(ti.i32, (cells,))
-        self.wanted_n = place(ti.i32, (1,))
-        self.table_chunk = TABLE_CHUNK if table else 1
-        self.table_cells = place(ti.i32, (self.table_chunk,))
-        self.table_seen = place(ti.u8, (self.table_chunk, K))
-        self.table_listed = place(ti.i32, (self.table_chunk,))
-        self.table_runs = place(ti.i32, (self.table_chunk * TABLE_SLOT,), 2)
+        self.table_noted = place(ti.i32, (cells,))
+        self.noted = place(ti.i32, (cells,), 3)
+        self.noted_n = place(ti.i32, (1,))
+        self.table_fill = place(ti.i32, (1,))
         self.table_of = None  # the digest of the map and disk the table lists (kernels/sensing.py)
-        self.table_fill = 0
         # Spatial hash: robots sorted by bucket, rebuilt whenever positions change.
         self.bucket_of = place(ti.i32, (B, N))
         self.hash_start = place(ti.i32, (B, self.hash_capacity + 1))

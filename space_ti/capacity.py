@@ -28,12 +28,11 @@ def memory_limit() -> int:
 
 
 def field_bytes(B: int, N: int, cells: int, disk: int, ticks: int, record_chunk: int, table: bool = False) -> int:
-    from space_ti.kernels.state import POW_TABLE, RADIX_BITS, TABLE_CHUNK, TABLE_SLOT, table_runs
+    from space_ti.kernels.state import POW_TABLE, RADIX_BITS, table_runs
 
     # A robot's own runs are at most (disk + rows) / 2 pairs of int32, with rows <= 2 sqrt(disk) + 1. The
-    # visibility table, shared by the environments: its runs, per cell its span, mark and place in the
-    # list of wanted cells, and a chunk's walk and runs.
-    table = table_runs(cells, table) * 8 + cells * 16 + (TABLE_CHUNK if table else 1) * (disk + 8 + TABLE_SLOT * 8)
+    # visibility table, shared by the environments: its runs, and per cell its span, mark and copy record.
+    table = table_runs(cells, table) * 8 + cells * 24
     return (B * cells * BYTES_PER_CELL + B * (ticks + 1) * BYTES_PER_TICK
             + B * N * (disk + 2 * math.isqrt(disk) + 2) * 4 + B * max(1, record_chunk) * N * 12
             + B * (2 * POW_TABLE + (1 << RADIX_BITS)) * 4 + table)

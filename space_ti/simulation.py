@@ -156,17 +156,26 @@ class Simulation:
         from space_ti.kernels import step
 
         left = min(int(ticks), self.max_ticks - self.ticks_done)
-        if left > 0 and self.listing:
-            from space_ti.kernels.sensing import list_wanted
-
-            list_wanted(self.state)
         while left > 0:
             chunk = min(left, self.record_chunk) if self.record_chunk else left
+            if self.listing:
+                chunk = min(chunk, self._publish_noted())
             step.advance(self.state, self.method, chunk, self.ticks_done + 1, bool(self.record_chunk))
             if self.record_chunk:
                 self._records.append(self.state.record.to_numpy()[:, :chunk, : self.state.robot_count].copy())
             self.ticks_done += chunk
             left -= chunk
+
+    def _publish_noted(self) -> int:
+        """Publish the runs robots copied into the visibility table if TABLE_PERIOD ticks have passed since it
+        last did; the ticks until it does again. Publishing on a period, not whenever a caller steps, keeps a
+        long step's table fresh and the first tick free of the publishing kernel."""
+        from space_ti.kernels.sensing import TABLE_PERIOD, publish_noted
+
+        since = self.ticks_done % TABLE_PERIOD
+        if since == 0 and self.ticks_done > 0:
+            publish_noted(self.state)
+        return TABLE_PERIOD - since
 
     def run(self, check_every: int = 100) -> None:
         """Step until every environment reached the coverage target or max ticks."""

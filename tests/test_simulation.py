@@ -261,7 +261,7 @@ def table_cells(sim) -> dict[int, np.ndarray]:
     st = sim.state
     span, pool = st.table_span.to_numpy()[: sim.scene.plan.occ.size], st.vis_pool.to_numpy()
     return {int(c): np.concatenate([np.arange(s, s + n) for s, n in pool[first: first + m]])
-            for c, (first, m) in enumerate(span) if first >= 0}
+            for c, (first, m) in enumerate(span) if m > 0}
 
 
 def test_the_visibility_table_lists_what_the_walk_sees(plan):
@@ -270,8 +270,7 @@ def test_the_visibility_table_lists_what_the_walk_sees(plan):
     from space_ti.reference import visibility
 
     sim = Simulation(Scene(plan, "space", ROBOTS), SimConfig(), seed=4)
-    for _ in range(4):
-        sim.step(25)
+    sim.step(200)  # the table publishes at tick 100 what robots copied before
     listed = table_cells(sim)
     assert len(listed) > 300, "robots found too few cells for the table to list"
     assert set(listed) <= set(np.flatnonzero(sim.layout.reach)) | set(sim.state.vis_cell.to_numpy()[0, :ROBOTS])
@@ -287,34 +286,30 @@ def test_the_visibility_table_lists_what_the_walk_sees(plan):
 def test_a_run_does_not_depend_on_what_the_visibility_table_holds(plan):
     """The same seed with an empty table, with the table the first run left, and with every cell barred from
     it (each walked at every entry): the same metrics and trajectory."""
-    from space_ti.kernels import state as S
     from space_ti.kernels.sensing import clear_table
 
     def run(prepare):
         sim = Simulation(Scene(plan, "space", ROBOTS), SimConfig(max_time=40.0), seed=5, record=True)
         held = prepare(sim.state)
         sim.run()
-        out = json.dumps(sim.metrics(), sort_keys=True), sim.trajectory(), held, sim.state.table_fill
+        out = json.dumps(sim.metrics(), sort_keys=True), sim.trajectory(), held, int(sim.state.table_fill[0])
         sim.close()
         return out
 
     def empty(st):
         clear_table(st)
-        st.table_fill = 0
         return 0
 
     def barred(st):
-        span = np.zeros((st.cells, 2), np.int32)
-        span[:, 0] = S.UNLISTABLE
-        st.table_span.from_numpy(span)
-        st.table_fill = 0
+        clear_table(st)
+        st.table_noted.fill(1)  # as if every cell had been copied, or found no room: none will be
         return 0
 
     cold = run(empty)
-    warm = run(lambda st: int((st.table_span.to_numpy()[:, 0] >= 0).sum()))
+    warm = run(lambda st: int((st.table_span.to_numpy()[:, 1] > 0).sum()))
     walked = run(barred)
     assert cold[3] > 0 and warm[2] > 300, "the table was not used"
-    assert walked[3] == 0, "a barred cell was listed"
+    assert walked[3] == 0, "a barred cell was copied"
     for other in (warm, walked):
         assert other[0] == cold[0]
         assert other[1].tobytes() == cold[1].tobytes()
