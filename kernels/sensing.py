@@ -236,8 +236,8 @@ def clear_table(st: ti.template()):
     st.table_fill[0] = 0
 
 
-# Ticks between two publications of the runs robots copied into the table: a launch and a read of the count
-# every 100 ticks cost under 1 % of a 16-robot tick's time.
+# The most ticks between two publications of the runs robots copied into the table, within one long step: a
+# launch and a read of the count every 100 ticks cost under 1 % of a 16-robot tick's time.
 TABLE_PERIOD = 100
 
 

@@ -167,15 +167,14 @@ class Simulation:
             left -= chunk
 
     def _publish_noted(self) -> int:
-        """Publish the runs robots copied into the visibility table if TABLE_PERIOD ticks have passed since it
-        last did; the ticks until it does again. Publishing on a period, not whenever a caller steps, keeps a
-        long step's table fresh and the first tick free of the publishing kernel."""
+        """Publish the runs robots copied into the visibility table, at each step after the first tick (which
+        then launches no kernel of the table's) and every TABLE_PERIOD ticks within a long one; the ticks
+        until the next publication."""
         from space_ti.kernels.sensing import TABLE_PERIOD, publish_noted
 
-        since = self.ticks_done % TABLE_PERIOD
-        if since == 0 and self.ticks_done > 0:
+        if self.ticks_done > 0:
             publish_noted(self.state)
-        return TABLE_PERIOD - since
+        return TABLE_PERIOD - self.ticks_done % TABLE_PERIOD
 
     def run(self, check_every: int = 100) -> None:
         """Step until every environment reached the coverage target or max ticks."""

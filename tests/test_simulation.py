@@ -313,3 +313,38 @@ def test_a_run_does_not_depend_on_what_the_visibility_table_holds(plan):
     for other in (warm, walked):
         assert other[0] == cold[0]
         assert other[1].tobytes() == cold[1].tobytes()
+
+
+def test_a_full_visibility_table_leaves_the_cells_beyond_it_to_the_walk(plan, monkeypatch):
+    """A table with room for the runs of a few cells fills, and the cells beyond it are walked at every entry:
+    the same runs as with an ample table."""
+    from space_ti import capacity
+    from space_ti.kernels import state as S
+
+    def drain():
+        capacity.pool.settle()
+        for items in capacity.pool.free.values():
+            for state, method in items:
+                method.destroy()
+                state.destroy()
+        capacity.pool.free.clear()
+
+    def run():
+        sim = Simulation(Scene(plan, "space", ROBOTS), SimConfig(max_time=30.0), seeds=[11, 12, 13], record=True)
+        sim.run()
+        st = sim.state
+        out = ([json.dumps(sim.metrics(e), sort_keys=True) for e in range(3)], [sim.trajectory(e) for e in range(3)],
+               st.table_capacity, int(st.table_fill[0]), int((st.table_span.to_numpy()[:, 1] > 0).sum()))
+        sim.close()
+        drain()  # the next run makes a state of its own, and no later test gets the small one
+        return out
+
+    drain()
+    ample = run()
+    monkeypatch.setattr(S, "table_runs", lambda cells, table: 400 if table else 0)
+    small = run()
+    assert small[2] == 400 and small[3] > 400 and small[4] > 0, "the small table did not fill"
+    assert ample[3] <= ample[2] and ample[4] > small[4]
+    assert small[0] == ample[0]
+    for a, b in zip(small[1], ample[1]):
+        assert a.tobytes() == b.tobytes()
