@@ -69,9 +69,9 @@ C = Columns(kernel_constant_names() + ["bucket", "field_period_ticks", "startup_
 
 POW_TABLE = 1 << 14  # gamma^k is looked up for k below this, computed beyond it
 # The visibility table (kernels/sensing.py): the free runs seen from a cell, copied there by the first robot
-# to walk it, for a method that deposits on them. A reachable cell of the shared maps sees about 38 runs, and
-# reachable cells are at most two thirds of a grid's capacity class; a cell the budget leaves out is walked at
-# every entry.
+# to walk it, for a method that deposits on them. A free cell sees 38 runs on average on KTH 50010539 and 32 on
+# HouseExpo 0a1b29db, whose reachable cells are 0.47 and 0.66 of their capacity classes; a cell the budget
+# leaves out is walked at every entry.
 TABLE_RUNS_PER_CELL = 28
 TABLE_RUN_LIMIT = 1 << 23  # 64 MiB of runs, so a huge map's table stays a fraction of its per-environment fields
 PROX_RAYS = 24  # the foot-bot's ring of proximity sensors

@@ -32,10 +32,10 @@ def field_bytes(B: int, N: int, cells: int, disk: int, ticks: int, record_chunk:
 
     # A robot's own runs are at most (disk + rows) / 2 pairs of int32, with rows <= 2 sqrt(disk) + 1. The
     # visibility table, shared by the environments: its runs, and per cell its span, mark and copy record.
-    table = table_runs(cells, table) * 8 + cells * 24
+    table_bytes = table_runs(cells, table) * 8 + cells * 24
     return (B * cells * BYTES_PER_CELL + B * (ticks + 1) * BYTES_PER_TICK
             + B * N * (disk + 2 * math.isqrt(disk) + 2) * 4 + B * max(1, record_chunk) * N * 12
-            + B * (2 * POW_TABLE + (1 << RADIX_BITS)) * 4 + table)
+            + B * (2 * POW_TABLE + (1 << RADIX_BITS)) * 4 + table_bytes)
 
 
 def grid_cells(map_shape: tuple[int, int], cfg: SimConfig) -> tuple[int, int]:

@@ -53,10 +53,6 @@ class Alloc(Method):
         return BASES[config.alloc_base]
 
     @classmethod
-    def may_list(cls) -> bool:
-        return any("w_e" in terms for terms in BASES.values())
-
-    @classmethod
     def keeps(cls, config: SimConfig) -> tuple[str, ...]:
         # The clusters are components of D_f's frontier cells (distance 0), whatever the terms.
         read = super().keeps(config)

@@ -20,7 +20,7 @@ class Method:
     name = ""
     description = ""
     parameters: tuple[str, ...] = ()  # configuration keys this method reads beyond the shared layer
-    uses = ("w_f", "w_e", "w_rho")  # field terms it keeps; the others are zeroed
+    uses = ("w_f", "w_e", "w_rho")  # field terms it keeps, the others zeroed; all it may keep if `terms` reads them
 
     def __init__(self, state):
         self.state = state
@@ -45,7 +45,8 @@ class Method:
     @classmethod
     def may_list(cls) -> bool:
         """Whether a run of this method, in some reading, keeps phi_e and so lists what its robots see: its
-        state then has room for a visibility table, which its readings share with the state."""
+        state then has room for a visibility table, which its readings share with the state. A method whose
+        reading chooses its terms (lane, alloc) leaves `uses` at all three."""
         return "w_e" in cls.uses
 
     def weights(self, config: SimConfig) -> dict:

@@ -16,9 +16,5 @@ class Lane(Method):
     def terms(cls, config: SimConfig) -> tuple[str, ...]:
         return BASES[config.lane_base]
 
-    @classmethod
-    def may_list(cls) -> bool:
-        return any("w_e" in terms for terms in BASES.values())
-
     def weights(self, config: SimConfig) -> dict:
         return {**super().weights(config), "w_t": config.w_t}
