@@ -164,6 +164,14 @@ def rebase_fields(st: ti.template()):
 
 
 @ti.kernel
+def rehash(st: ti.template()):
+    """The spatial hash of the positions as they are, for positions set between ticks: a tick's queries
+    before `collide` read the hash as of the last one."""
+    for b in range(st.envs):
+        build_hash(st, b)
+
+
+@ti.kernel
 def frontier_distance_now(st: ti.template()):
     """D_f of every environment's known map from scratch: what `Simulation.frontier_distance` shows for a
     method that keeps none."""

@@ -144,11 +144,14 @@ class Simulation:
     def set_poses(self, positions: np.ndarray, headings: np.ndarray, env: int = 0) -> None:
         """Put environment env's robots at (N, 2) positions in metres with (N,) headings in radians, as of
         the next tick (to stage an encounter, say); nothing checks that they are free of walls."""
+        from space_ti.kernels import step
+
         st, n = self.state, self.state.robot_count
         pos, theta = st.pos.to_numpy(), st.theta.to_numpy()
         pos[env, :n], theta[env, :n] = positions, headings
         st.pos.from_numpy(pos)
         st.theta.from_numpy(theta)
+        step.rehash(st)
 
     # ----------------------------------------------------------------------------------------------
     def step(self, ticks: int = 1) -> None:

@@ -108,6 +108,23 @@ def test_every_phase_matches_the_reference(phases, method):
             deposited = deposited or name == "deposit"
 
 
+def test_a_tick_after_poses_set_between_ticks_matches_the_reference(phases):
+    """`set_poses` moves robots across the spatial hash's buckets, and the phases before `collide` query the
+    hash: they must find the robots where they were put. Reversed ids put every robot on another's spot, so a
+    query of the hash as it was would read the wrong robots."""
+    sim = make_sim(warm=8)
+    sim.set_poses(sim.positions()[::-1].copy(), sim.headings()[::-1].copy())
+    t = sim.tick_of() + 1
+    deposited = False
+    for name in phases.STAGES:
+        ref = fields_at(sim, t if deposited else t - 1)
+        ref.tick = t
+        phases.KERNELS[name](sim.state, sim.method)
+        R.PHASES[name](ref)
+        CHECKS[name](sim, ref, t)
+        deposited = deposited or name == "deposit"
+
+
 def test_collisions_in_a_crowd_match_the_reference(phases):
     """The phase test above rarely meets an overlap; here the start lattice is squeezed to 70 % around
     its centre, so dozens of pairs overlap and the solver's visiting order matters."""
