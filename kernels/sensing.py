@@ -196,8 +196,11 @@ def sense_all(st: ti.template(), b: ti.i32):
         if c0 != st.vis_cell[b, i]:
             st.vis_cell[b, i] = c0
             tabulated = st.table_span[c0]
-            if listing == 1 and tabulated[1] == 0:
+            walk_to_list = listing == 1 and tabulated[1] == 0
+            # One call site: the walk is the tick's largest function, and each inlined copy costs compile time.
+            if walk_to_list or st.sensed_from[b, c0] == 0:
                 reveal_visible(st, b, c0)
+            if walk_to_list:
                 own = own_runs(st, b, i)
                 n = list_runs(st, b, c0, own)
                 st.vis_first[b, i] = own
@@ -205,12 +208,9 @@ def sense_all(st: ti.template(), b: ti.i32):
                 # Environments running at once may walk the same cell: the atomic lets one copy it.
                 if ti.atomic_max(st.table_noted[c0], 1) == 0:
                     copy_to_table(st, c0, own, n)
-            else:
-                if st.sensed_from[b, c0] == 0:
-                    reveal_visible(st, b, c0)
-                if listing == 1:
-                    st.vis_first[b, i] = tabulated[0]
-                    st.vis_n[b, i] = tabulated[1]
+            elif listing == 1:
+                st.vis_first[b, i] = tabulated[0]
+                st.vis_n[b, i] = tabulated[1]
 
 
 @ti.func
