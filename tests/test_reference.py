@@ -88,6 +88,20 @@ CHECKS = {"sense": check_sense, "deposit": check_deposit, "fields": check_fields
           "react": check_react, "drive": check_drive, "collide": check_collide, "measure": check_measure}
 
 
+def tick_against_reference(phases, sim):
+    """One tick, each phase's kernel against the reference phase on a copy of the state taken just before."""
+    t = sim.tick_of() + 1
+    deposited = False
+    for name in phases.STAGES:
+        # The fields stand at tick t - 1 until this tick's deposit, at tick t after it.
+        ref = fields_at(sim, t if deposited else t - 1)
+        ref.tick = t
+        phases.KERNELS[name](sim.state, sim.method)
+        R.PHASES[name](ref)
+        CHECKS[name](sim, ref, t)
+        deposited = deposited or name == "deposit"
+
+
 @pytest.mark.parametrize("method", ["space", "frontier"])  # frontier: a method that keeps D_f alone
 def test_every_phase_matches_the_reference(phases, method):
     """Each phase of the tick table, kernel against reference, on a copy of the kernel's state taken just
@@ -96,16 +110,7 @@ def test_every_phase_matches_the_reference(phases, method):
     period = sim.config.field_period_ticks
     assert any((sim.tick_of() + k) % period == 0 for k in (1, 2, 3))
     for _ in range(3):
-        t = sim.tick_of() + 1
-        deposited = False
-        for name in phases.STAGES:
-            # The fields stand at tick t - 1 until this tick's deposit, at tick t after it.
-            ref = fields_at(sim, t if deposited else t - 1)
-            ref.tick = t
-            phases.KERNELS[name](sim.state, sim.method)
-            R.PHASES[name](ref)
-            CHECKS[name](sim, ref, t)
-            deposited = deposited or name == "deposit"
+        tick_against_reference(phases, sim)
 
 
 def test_a_tick_after_poses_set_between_ticks_matches_the_reference(phases):
@@ -114,15 +119,7 @@ def test_a_tick_after_poses_set_between_ticks_matches_the_reference(phases):
     query of the hash as it was would read the wrong robots."""
     sim = make_sim(warm=8)
     sim.set_poses(sim.positions()[::-1].copy(), sim.headings()[::-1].copy())
-    t = sim.tick_of() + 1
-    deposited = False
-    for name in phases.STAGES:
-        ref = fields_at(sim, t if deposited else t - 1)
-        ref.tick = t
-        phases.KERNELS[name](sim.state, sim.method)
-        R.PHASES[name](ref)
-        CHECKS[name](sim, ref, t)
-        deposited = deposited or name == "deposit"
+    tick_against_reference(phases, sim)
 
 
 def test_collisions_in_a_crowd_match_the_reference(phases):
