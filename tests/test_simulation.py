@@ -321,13 +321,8 @@ def test_a_full_visibility_table_leaves_the_cells_beyond_it_to_the_walk(plan, mo
     from space_ti import capacity
     from space_ti.kernels import state as S
 
-    def drain():
-        capacity.pool.settle()
-        for items in capacity.pool.free.values():
-            for state, method in items:
-                method.destroy()
-                state.destroy()
-        capacity.pool.free.clear()
+    # Each run makes a state of its own and frees it when closed, so no later test gets the small one.
+    monkeypatch.setattr(capacity.pool, "keep", 0)
 
     def run():
         sim = Simulation(Scene(plan, "space", ROBOTS), SimConfig(max_time=30.0), seeds=[11, 12, 13], record=True)
@@ -336,10 +331,8 @@ def test_a_full_visibility_table_leaves_the_cells_beyond_it_to_the_walk(plan, mo
         out = ([json.dumps(sim.metrics(e), sort_keys=True) for e in range(3)], [sim.trajectory(e) for e in range(3)],
                st.table_capacity, int(st.table_fill[0]), int((st.table_span.to_numpy()[:, 1] > 0).sum()))
         sim.close()
-        drain()  # the next run makes a state of its own, and no later test gets the small one
         return out
 
-    drain()
     ample = run()
     monkeypatch.setattr(S, "table_runs", lambda cells, table: 400 if table else 0)
     small = run()
