@@ -1,5 +1,5 @@
-"""The rules that chose the maps of the paper presets (paper-houseexpo.toml, paper-kth.toml) and of
-largest-houseexpo.toml, as code.
+"""The rules that chose the maps of the paper presets (paper-houseexpo.toml, paper-kth.toml), of
+largest-houseexpo.toml and of the held-out presets (heldout-houseexpo.toml, heldout-kth.toml), as code.
 
 Map loading decides what passes a rule (door carving changes the reachable fraction), so whenever it
 changes, rerun `python -m space_ti.scenes.selection --maps-dir ../shared/maps` and compare with the
@@ -65,6 +65,12 @@ def largest(candidates: list[Measured], k: int) -> list[Measured]:
     return sorted(candidates, key=lambda m: (m.reachable_m2, m.spec))[-k:] if k > 0 else []
 
 
+def left_out(candidates: list[Measured], *chosen: list[Measured]) -> list[Measured]:
+    """The candidates in none of the chosen lists: maps no fit or search of the other presets has seen."""
+    taken = {m.spec for maps in chosen for m in maps}
+    return [m for m in candidates if m.spec not in taken]
+
+
 def min_home_m2(cfg: SimConfig = SimConfig()) -> float:
     """Three times the footprint of 256 robots, (2r + start gap)^2 each: the largest swarm starts on no more
     than a third of the floor."""
@@ -86,9 +92,14 @@ def select(maps_dir: Path) -> dict[str, tuple[list[Measured], list[Measured]]]:
     """{preset name: (maps passing its rule, the maps chosen)}."""
     homes = houseexpo_candidates(measure(maps_dir, ("houseexpo/*.json", "houseexpo/*.yaml")))
     floors = kth_candidates(measure(maps_dir, ("kth/osu_gazebo_worlds/*.world",), KTH_SCALE))
-    return {"paper-houseexpo": (homes, evenly_ranked(homes, HOUSEEXPO_MAPS)),
-            "largest-houseexpo": (homes, largest(homes, HOUSEEXPO_MAPS)),
-            "paper-kth": (floors, evenly_ranked(floors, KTH_MAPS))}
+    stratified, large = evenly_ranked(homes, HOUSEEXPO_MAPS), largest(homes, HOUSEEXPO_MAPS)
+    floors_chosen = evenly_ranked(floors, KTH_MAPS)
+    homes_left, floors_left = left_out(homes, stratified, large), left_out(floors, floors_chosen)
+    return {"paper-houseexpo": (homes, stratified),
+            "largest-houseexpo": (homes, large),
+            "paper-kth": (floors, floors_chosen),
+            "heldout-houseexpo": (homes_left, largest(homes_left, HOUSEEXPO_MAPS)),
+            "heldout-kth": (floors_left, evenly_ranked(floors_left, KTH_MAPS))}
 
 
 def main(argv: list[str] | None = None) -> int:

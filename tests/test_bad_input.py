@@ -173,6 +173,8 @@ if importlib.util.find_spec("space_ti.commands.sweep") is not None:
                       ["houseexpo/", "not found under"], out="rep"))
     CASES.append(Case("reproduce-homes-unknown", ["reproduce", "--homes", "no-such-homes", "-o", "{d}/rep"],
                       ["no-such-homes", "unknown preset"], out="rep"))
+    CASES.append(Case("reproduce-floors-unknown", ["reproduce", "--floors", "no-such-floors", "-o", "{d}/rep"],
+                      ["no-such-floors", "unknown preset"], out="rep"))
     CASES.append(Case("methods-unknown", ["sweep", "smoke", "--methods", "space,teleport", "--db", "{d}/out.sqlite"],
                       ["teleport", "not available"], out="out.sqlite"))
 

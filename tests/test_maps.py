@@ -208,11 +208,14 @@ def test_paper_presets_follow_their_selection_rule(capsys):
             chosen[name] = []
         elif line.startswith('    "'):
             chosen[name].append(line.split('"')[1])
-    assert set(chosen) == {"paper-houseexpo", "largest-houseexpo", "paper-kth"}
+    assert set(chosen) == {"paper-houseexpo", "largest-houseexpo", "paper-kth", "heldout-houseexpo", "heldout-kth"}
     for name, maps in chosen.items():
         assert list(load_preset(name).maps) == maps, name
     houseexpo = load_preset("paper-houseexpo").maps
     assert chosen["largest-houseexpo"][-1] == houseexpo[-1], "the largest home is in both samples"
+    seen = set(houseexpo) | set(chosen["largest-houseexpo"]) | set(chosen["paper-kth"])
+    for name in ("heldout-houseexpo", "heldout-kth"):
+        assert len(chosen[name]) == len(set(chosen[name])) > 0 and not seen & set(chosen[name]), name
 
 
 def test_selection_rules_on_measured_maps():
@@ -220,7 +223,7 @@ def test_selection_rules_on_measured_maps():
     enough for 256 robots to start on a third of it; a floor must be 95 % reachable, 25-70 m across and not
     flagged by OSU."""
     from space_ti.scenes.selection import (Measured, evenly_ranked, houseexpo_candidates, kth_candidates,
-                                           largest, min_home_m2)
+                                           largest, left_out, min_home_m2)
 
     floor = min_home_m2()
     ok = Measured("houseexpo/ok.yaml", 20, 20, 2 * floor, 1.95 * floor)
@@ -238,6 +241,7 @@ def test_selection_rules_on_measured_maps():
     assert [m.reachable_m2 for m in largest(homes, 2)] == [400, 500]
     assert [m.reachable_m2 for m in evenly_ranked(homes, 3)] == [100, 300, 500]
     assert largest(homes, 0) == [] and evenly_ranked([], 3) == []
+    assert [m.reachable_m2 for m in left_out(homes, largest(homes, 2), evenly_ranked(homes, 3))] == [200]
 
 
 def test_ros_orientation_and_unknown(tmp_path):

@@ -189,6 +189,14 @@ def test_reproduce_runs_both_presets_as_one_sweep_each_run_under_its_preset(tmp_
     summaries = [line for line in capsys.readouterr().out.splitlines() if "runs done" in line]
     assert len(summaries) == 1 and summaries[0].startswith("homes and floors: 2 runs done, 0 failed"), summaries
 
+    other = tmp_path / "other-floors.toml"
+    other.write_text(floors.read_text().replace('"procedural:2"', '"procedural:3"'))
+    assert main(["reproduce", "--floors", str(other), "-o", str(tmp_path / "rep2"), "--workers", "1", "--quiet"]) == 0
+    stored = rows(tmp_path / "rep2" / "results.sqlite")
+    assert sorted((r["map_spec"], r["sweep"]) for r in stored.values()) == [("procedural:1", "homes"),
+                                                                           ("procedural:3", "other-floors")], \
+        "--floors replaces the floors' preset and keeps the homes'"
+
 
 def test_unknown_keys_are_errors_naming_the_key(tmp_path):
     base = tiny(tmp_path, "ok").read_text()

@@ -14,7 +14,9 @@ def register(sub) -> None:
                    help="folder for results.sqlite and the report (default reproduce/ or reproduce-quick/)")
     p.add_argument("--homes", metavar="PRESET_OR_FILE",
                    help="the homes' preset instead of paper-houseexpo (its 16 homes stratified by size), e.g. "
-                        "largest-houseexpo, the 16 largest")
+                        "largest-houseexpo, the 16 largest, or heldout-houseexpo, homes no other preset uses")
+    p.add_argument("--floors", metavar="PRESET_OR_FILE",
+                   help="the floors' preset instead of paper-kth, e.g. heldout-kth, floors paper-kth does not use")
     add_selection_args(p)
     p.set_defaults(func=main)
 
@@ -26,7 +28,7 @@ def main(args) -> int:
     from space_ti.sweep.preset import share_room
 
     paper = paper_table_of(None, args.maps_dir)  # a broken Table I fails before anything is made
-    names = PAPER_PRESETS if args.homes is None else (args.homes, *PAPER_PRESETS[1:])
+    names = tuple(given or paper for given, paper in zip((args.homes, args.floors), PAPER_PRESETS))
     planned = [planned_preset(name, args) for name in names]  # so does a missing map or an unknown preset
     # One room for both presets: where their batches are of one size (--quick), the floors' states are
     # then the homes' and load from Taichi's cache what the homes compiled.
